@@ -47,7 +47,7 @@ from armstrong import sim  # noqa: E402
 from armstrong.calibration import calibrate, collect_samples, plan_poses, sim_visibility  # noqa: E402
 from armstrong.dobot import connect  # noqa: E402
 from armstrong.errors import ArmstrongError  # noqa: E402
-from armstrong.exercises import load  # noqa: E402
+from armstrong.exercises import load_on_rig  # noqa: E402
 from armstrong.jobs.clickgo import pixel_of_point, point_from_depth, point_from_plane  # noqa: E402
 from armstrong.jobs.demo import PARK_MM, run_demo  # noqa: E402
 from armstrong.realsense import (  # noqa: E402
@@ -64,7 +64,7 @@ METHODS = ("naive", "rotation_mean", "refined")
 
 def run_seed(seed: int, workdir: str) -> dict:
     """Collect 30 samples on one rig; calibrate with subsets; click on every object."""
-    ex = load()
+    ex = load_on_rig(os.environ["ARMSTRONG_UTILS"], seed)  # the reference with this rig's own mount
     world = sim.reset(seed)
     dobot = connect(backend="sim", seed=seed)
     pipeline, profile, align = initialize_pipeline(backend="sim")
@@ -150,7 +150,7 @@ def calibrate_once(seed: int, workdir: str, profile: str, faults: dict) -> dict:
     """Collect 15 samples on one rig with the given errors and calibrate: errors, verdict codes, coverage."""
     from armstrong.markers.tag import WORKSHOP_TAG
 
-    ex = load()
+    ex = load_on_rig(os.environ["ARMSTRONG_UTILS"], seed)  # the reference with this rig's own mount
     world = sim.reset(seed, profile=profile, faults=faults)
     dobot = connect(backend="sim", seed=seed)
     pipeline, stream, align = initialize_pipeline(backend="sim")
