@@ -12,6 +12,7 @@ import pytest
 
 import armstrong.sim as sim
 from armstrong.calibration import RecordingWriter, TagCamera, plan_poses, read_recording, rig_facts, sim_visibility
+from armstrong.errors import CalibrationFileError
 from armstrong.exercises import load
 from armstrong.jobs.calibrate import calibrate_recording
 from armstrong.jobs.collect import collect
@@ -40,7 +41,8 @@ def test_collect_then_calibrate_on_the_simulator_lands_on_the_truth_and_resumes(
     assert np.allclose(redetected["T_base_camera"], report["T_base_camera"], atol=1e-6)
     lines = (folder / "samples.jsonl").read_text().splitlines()
     damaged = json.loads(lines[1])
-    damaged["corners_px"] = (np.array(damaged["corners_px"]) + 3.0).tolist()  # a saved detection gone wrong
+    for frame in damaged["frames"]:  # a saved detection gone wrong, in every frame the fit reads
+        frame["corners_px"] = (np.array(frame["corners_px"]) + 3.0).tolist()
     (folder / "samples.jsonl").write_text("\n".join([lines[0], json.dumps(damaged), *lines[2:]]) + "\n")
     assert not np.allclose(calibrate_recording(folder, utils="solutions")["T_base_camera"], report["T_base_camera"])
     fixed = calibrate_recording(folder, utils="solutions", redetect=True)
@@ -49,6 +51,53 @@ def test_collect_then_calibrate_on_the_simulator_lands_on_the_truth_and_resumes(
     assert again["saved"] == summary["saved"] and len(read_recording(folder).samples) == summary["saved"]
     with pytest.raises(Exception, match="resume"):
         collect(folder, samples=6, frames=2, seed=4, progress=False)
+
+
+def _frames_from_lines(folder, kind):
+    """Each saved pose's frames' corners (k, 4, 2), read from the JSON lines themselves (not the kit's reader)."""
+    lines = [json.loads(line) for line in (folder / "samples.jsonl").read_text().splitlines()[1:]]
+    return [np.array([f["corners_px"] for f in line["frames"]]) for line in lines if line["kind"] == kind]
+
+
+def test_calibrate_fits_every_frame_of_each_pose_as_the_demo_does_and_reports_frame_noise_and_bias(tmp_path):
+    from armstrong.calibration import calibrate
+    from armstrong.exercises import load_on_rig
+
+    folder = tmp_path / "session"
+    collect(folder, samples=6, frames=3, seed=5, progress=False)
+    report = calibrate_recording(folder, utils="solutions")
+    rec, frames = read_recording(folder), _frames_from_lines(folder, "sample")
+    assert [len(f) for f in frames] == [3] * len(rec.samples)
+    # the demo's call, given the same frames: the same estimate, the same bounds
+    options = dict(intrinsics=rec.intrinsics, tag_size_mm=WORKSHOP_TAG.size_mm, ex=load_on_rig("solutions", 5))
+    demo = calibrate(rec.samples, facts=rec.facts, frames=frames, **options)
+    assert np.array_equal(report["T_base_camera"], demo.T_base_camera)
+    assert report["uncertainty"]["translation_mm"] == demo.uncertainty["translation_mm"]
+    first_only = calibrate(rec.samples, facts=rec.facts, **options)  # what calibrate fitted before: frame 0 alone
+    assert not np.allclose(report["T_base_camera"], first_only.T_base_camera, rtol=0, atol=1e-9)
+    noise = report["uncertainty"]["corner_noise"]
+    kept = [f for f, out in zip(frames, demo.outliers, strict=True) if not out]
+    scatter = sum(float(np.sum((f - f.mean(axis=0)) ** 2)) for f in kept) / (8 * sum(len(f) - 1 for f in kept))
+    assert noise["frames"] == pytest.approx(3.0) and noise["frame_px"] == pytest.approx(np.sqrt(scatter), rel=1e-9)
+    assert 0 < noise["bias_px"] < 5 and noise["pose_px"] ** 2 == pytest.approx(
+        noise["frame_px"] ** 2 / 3 + noise["bias_px"] ** 2, rel=0.2
+    )
+
+
+def test_calibrate_writes_into_a_folder_given_as_out_and_says_when_it_cannot_write(tmp_path):
+    folder = tmp_path / "session"
+    collect(folder, samples=4, frames=1, seed=3, progress=False)
+    existing = tmp_path / "results"
+    existing.mkdir()
+    report = calibrate_recording(folder, utils="solutions", out=existing)
+    assert report["files"]["calibration"] == str(existing / "calibration.json")
+    assert json.loads((existing / "calibration.json").read_text())["T_base_camera"] == report["T_base_camera"]
+    named = calibrate_recording(folder, utils="solutions", out=tmp_path / "new" / "cal.json")  # a file, made
+    assert Path(named["files"]["calibration"]).is_file()
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.raises(CalibrationFileError, match="could not write the calibration file .*--out"):
+        calibrate_recording(folder, utils="solutions", out=blocker / "cal.json")
 
 
 def test_the_hardware_path_records_what_the_devices_say_through_sim_serial(tmp_path):
@@ -83,6 +132,32 @@ def test_eye_in_hand_collect_then_calibrate(tmp_path):
     assert rotation_deg < 1.0 and translation_mm < 3.0, (rotation_deg, translation_mm)
     with pytest.raises(Exception, match="eye-in-hand session"):
         calibrate_recording(tmp_path / "flange", eye_in_hand=False)
+    # the demo's code on the same frames: its measurement (the saved PNGs through measure_marker) and its fit
+    from armstrong.calibration import eye_in_hand as eih
+    from armstrong.calibration.tolerances import rig_tolerances
+    from armstrong.sim.eye_in_hand import Samples
+
+    marker = get_eye_in_hand_world().rig.marker
+    E, C, seen = [], [], []
+    for view in rec.views:
+        grab = iter([rec.load_color(view["index"], k) for k in range(len(view["frames"]))]).__next__
+        T_camera_marker, corners = eih.measure_marker(grab, rec.intrinsics, marker, len(view["frames"]))
+        E.append(view["T_base_ee"])
+        C.append(T_camera_marker)
+        seen.append(corners)
+    assert all(np.array_equal(a, b) for a, b in zip(seen, _frames_from_lines(tmp_path / "flange", "view"), strict=True))
+    nan = np.full((4, 4), np.nan)
+    samples = Samples(E, C, seen, rec.intrinsics, marker.size_mm, nan, nan, float("nan"))
+    X, M = eih.refine(samples)
+    fit = eih.bounds(samples, X, M, tolerances=rig_tolerances(rec.facts))
+    assert (
+        np.array_equal(report["T_ee_camera"], X)
+        and report["uncertainty"]["rotation_deg"] == fit["uncertainty"]["rotation_deg"]
+    )
+    assert report["uncertainty"]["corner_noise"] == fit["noise"].as_dict()
+    assert (
+        report["uncertainty"]["corner_noise"]["frames"] == 2.0 and report["uncertainty"]["corner_noise"]["frame_px"] > 0
+    )
 
 
 def test_the_students_loop_writes_the_same_recording_as_armstrong_collect(tmp_path):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from armstrong.calibration.importers.opencv import read_opencv
@@ -181,6 +181,14 @@ def test_arm_pose_errors_are_named_and_the_pose_space_fit_with_the_jackknife_bou
     rotation_deg, translation_mm = pose_error(np.array(report["T_ee_camera"]), T_EE_CAMERA)
     bound = report["uncertainty"]
     assert rotation_deg < bound["rotation_deg"] and translation_mm < bound["translation_mm"], report["uncertainty"]
+    # a chessboard's corners are saddle points: the refinement estimates no detector offset along their diagonals
+    from armstrong.calibration import eye_in_hand as eih
+    from armstrong.calibration.importers import virtual_samples
+
+    data = read_visp(folder)
+    assert not data.detector_offset
+    refined = eih.refine(virtual_samples(data), shared_offset=False)[0]
+    assert np.array_equal(report["estimates"]["refined"], refined)
 
 
 def test_a_folder_without_its_files_says_which_is_missing(tmp_path):
@@ -228,6 +236,7 @@ def test_a_visp_eye_to_hand_folder_finds_the_tag_whatever_its_id_and_solves_rMc(
         write_pose_vector(folder / f"franka_pose_rPe_{n}.yaml", T_base_camera @ T_camera_tag @ invert(T_ee_tag))
     data = read_visp(folder)
     assert data.configuration == "eye_to_hand" and len(data.T_base_ee) == 8
+    assert data.detector_offset  # the tag's own corners, found from its edges
     report = calibrate_recording(folder, format="visp", eye_in_hand=False)
     rotation_deg, translation_mm = pose_error(np.array(report["T_base_camera"]), T_base_camera)
     assert rotation_deg < 0.5 and translation_mm < 3.0, (rotation_deg, translation_mm)
@@ -274,6 +283,8 @@ def test_opencv_s_text_files_read_as_its_test_reads_them(tmp_path):
 
 @settings(max_examples=80, deadline=None)
 @given(st.text(max_size=200), st.text(max_size=200))
+@example("INF", "")  # a count of infinity (OverflowError before)
+@example("0", "0")  # no poses and no images (a TypeError on the intrinsics before)
 def test_any_text_in_opencv_s_files_is_read_or_refused_with_a_reason(tmp_path_factory, robot, camera):
     folder = tmp_path_factory.mktemp("opencv")
     (folder / "robot_cali.txt").write_text(robot, encoding="utf-8")

@@ -49,9 +49,10 @@ def test_T_ee_camera_lands_within_a_few_mm_and_a_degree_of_visp_s_with_an_honest
     bound = report["uncertainty"]
     # ViSP's answer lies inside the 95 % bound, and the bound is not vacuous (a few mm, about a degree)
     assert rotation_deg < bound["rotation_deg"] < 3.0 and translation_mm < bound["translation_mm"] < 15.0, bound
-    # the refinement on the corners, by its own weights, also lands within the bound's reach of ViSP's answer
+    # the refinement on the corners, by its own weights, lands inside the bound around ViSP's answer too; with a
+    # detector offset along the diagonals (which a chessboard's saddle points do not have) it was 11.4 mm off
     r_refined, t_refined = pose_error(np.array(report["estimates"]["refined"]), VISP_eMc)
-    assert r_refined < 2 * bound["rotation_deg"] and t_refined < 2 * bound["translation_mm"]
+    assert r_refined < bound["rotation_deg"] and t_refined < bound["translation_mm"], (r_refined, t_refined)
 
 
 def test_the_chessboard_frame_is_visp_s_so_rMo_compares(report):

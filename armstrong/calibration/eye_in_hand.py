@@ -327,10 +327,13 @@ def _observed(samples: Any) -> np.ndarray:
     return np.array([np.mean(c, axis=0, keepdims=True) for c in samples.corners_px])
 
 
-def refine(samples: Any, T_ee_camera_init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def refine(
+    samples: Any, T_ee_camera_init: np.ndarray | None = None, *, shared_offset: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Minimise the corners' reprojection error over ``T_ee_camera`` and ``T_base_marker``: both (4, 4), mm.
 
-    Every detection of every pose counts (averaging first would weigh them the same way).
+    Every detection of every pose counts (averaging first would weigh them the same way). ``shared_offset``: also
+    the offset along the diagonals a square marker's edges give its corners (``importers.Imported.detector_offset``).
     """
     from scipy.optimize import least_squares
 
@@ -365,9 +368,9 @@ def refine(samples: Any, T_ee_camera_init: np.ndarray | None = None) -> tuple[np
     # +0.01 to +0.07 px, the marker looks larger and every view closer) estimated with the mount.
     W = _pose_whiteners(samples, X, M, _noise_model(samples, X, M))
     means = _pose_means(samples)
-    D = corner_directions(means[:, 0]).reshape(-1, 8)
+    D = corner_directions(means[:, 0]).reshape(-1, 8) if shared_offset else None
     args = (X, M, samples, means, W, D)
-    fit = least_squares(_whitened, np.zeros(13), args=args, method="lm", x_scale="jac")
+    fit = least_squares(_whitened, np.zeros(13 if shared_offset else 12), args=args, method="lm", x_scale="jac")
     return _perturb(X, fit.x[:6]), _perturb(M, fit.x[6:12])
 
 

@@ -197,8 +197,8 @@ class RecordingWriter:
     >>> writer.skip(1, "no tag in the image")
     >>> writer.close()
     >>> rec = read_recording(folder)
-    >>> len(rec.samples), rec.skipped, rec.load_color(0).shape
-    (1, {1: 'no tag in the image'}, (48, 64, 3))
+    >>> len(rec.samples), rec.skipped, rec.load_color(0).shape, rec.sample_frames()[0].shape
+    (1, {1: 'no tag in the image'}, (48, 64, 3), (1, 4, 2))
     """
 
     def __init__(
@@ -457,6 +457,14 @@ class Recording:
     def frame_corners(self, index: int) -> np.ndarray:
         """Every frame's corners at pose ``index``, (k, 4, 2) px."""
         return np.array([f["corners_px"] for f in self.frames[index]], dtype=float).reshape(-1, 4, 2)
+
+    def sample_frames(self) -> list[np.ndarray]:
+        """Per sample (in :attr:`samples`' order), every frame's corners at its pose, (k_i, 4, 2) px.
+
+        What :func:`armstrong.calibration.calibrate` takes as ``frames=``; a line saved without
+        frames (a bare sample file from before recordings) gives its own corners as its one frame.
+        """
+        return [self.frame_corners(s.index) if s.index in self.frames else s.corners_px[None] for s in self.samples]
 
     def load_color(self, index: int, frame: int = 0) -> np.ndarray:
         """The colour image of pose ``index``, frame ``frame`` (BGR uint8)."""

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from armstrong.errors import ArmstrongError
+from armstrong.errors import ArmstrongError, CalibrationFileError
 from armstrong.jobs.report import json_safe
 
 FORMATS = ("armstrong", "visp", "opencv")
@@ -71,17 +71,31 @@ def calibrate_recording(
     eye_in_hand : bool, optional
         Must agree with the recording when given (an armstrong recording says which it is).
     out : path-like, optional
-        The calibration file (default ``FOLDER/calibration.json``; for read-only data give one).
+        The calibration file, or a folder to write ``calibration.json`` in (default the recording's
+        folder; for read-only data give another).
     utils : str or path-like
         Whose exercises the eye-to-hand chain uses (as ``armstrong demo --utils``).
     redetect : bool
-        A kit recording: find the tag again in each pose's first colour image instead of using
-        the detection saved with it (e.g. after changing the detector's settings).
+        A kit recording: find the tag again in every frame's colour image instead of using the
+        detections saved with it (e.g. after changing the detector's settings).
+
+    Every frame of each pose goes to the fit (eye-to-hand: :func:`calibrate_eye_to_hand`; eye-in-hand:
+    :func:`calibrate_views`, the demos' own calls): their scatter is the frame noise, and what the fit
+    leaves on their means the per-pose bias, both reported in ``uncertainty["corner_noise"]``.
 
     Raises
     ------
     ArmstrongError
-        An unknown format, a configuration that disagrees, unreadable files (saying which).
+        An unknown format, a configuration that disagrees, unreadable files or an unwritable
+        calibration file (saying which).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> calibrate_recording(tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    armstrong.errors.CalibrationFileError: no recording at ...: record one with armstrong collect --out ...
     """
     if format not in FORMATS:
         raise ArmstrongError(f"--format {format}: one of {', '.join(FORMATS)}")
@@ -93,10 +107,10 @@ def calibrate_recording(
         _agree(recording.configuration, eye_in_hand, folder)
         if recording.configuration == "eye_to_hand":
             if redetect:
-                recording.samples = _redetected(recording)
+                _redetect(recording)
             report = _eye_to_hand_recording(recording, utils)
         else:
-            report = _hand_eye(_recording_data(recording), facts=recording.facts)
+            report = _eye_in_hand_recording(recording)
     else:
         from armstrong.calibration.importers.opencv import read_opencv
         from armstrong.calibration.importers.visp import read_visp
@@ -105,7 +119,9 @@ def calibrate_recording(
         _agree(data.configuration, eye_in_hand, folder)
         report = _hand_eye(data, facts={"backend": None, "seed": None, "source": data.source})
     report["format"] = format
-    target = Path(out) if out is not None else (folder if folder.is_dir() else folder.parent) / "calibration.json"
+    target = Path(out) if out is not None else (folder if folder.is_dir() else folder.parent)
+    if target.is_dir():  # a folder (the default, or --out naming one): the calibration file goes in it
+        target = target / "calibration.json"
     report["files"] = {"calibration": str(_write_calibration(target, report))}
     return report
 
@@ -116,20 +132,60 @@ def _agree(configuration: str, eye_in_hand: bool | None, folder: Path) -> None:
         raise ArmstrongError(f"{folder} holds an {configuration.replace('_', '-')} session, but {flag} was given")
 
 
-def _eye_to_hand_recording(recording: Any, utils: Any) -> dict[str, Any]:
-    """The demo's calibration on the recording's samples (the same call, the same exercises)."""
-    from armstrong.calibration import calibrate
-    from armstrong.exercises import load_on_rig
+def calibrate_eye_to_hand(recording: Any, ex: Any, **options: Any) -> Any:
+    """Eye-to-hand: :func:`armstrong.calibration.calibrate` on a recording, every frame of each pose.
 
-    facts = recording.facts  # a simulated session's seed: the reference solutions get that rig's mount
-    ex = load_on_rig(utils, facts.get("seed") if facts.get("backend") == "sim" else None)
-    result = calibrate(
+    The one call ``armstrong demo`` and ``armstrong calibrate`` make: the samples, the header's
+    intrinsics and tag size, the rig's facts, and each pose's frames (``frames=``), whose scatter
+    is the frame noise and the rest of what the fit leaves on their means the per-pose bias.
+
+    Parameters
+    ----------
+    recording : armstrong.calibration.Recording
+    ex : Exercises
+        Whose chain (:func:`armstrong.exercises.load_on_rig`).
+    **options
+        ``drop_outliers``, ``refine_estimate`` (as :func:`~armstrong.calibration.calibrate`).
+
+    Returns
+    -------
+    armstrong.calibration.CalibrationResult
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from armstrong.calibration import read_recording
+    >>> from armstrong.exercises import load_on_rig
+    >>> from armstrong.jobs.collect import collect
+    >>> folder = collect(tempfile.mkdtemp(), samples=4, frames=2, seed=0, progress=False)["folder"]
+    >>> result = calibrate_eye_to_hand(read_recording(folder), load_on_rig("solutions", 0))
+    >>> round(result.refinement.noise.frames, 6), bool(result.refinement.noise.frame_px[0] > 0)
+    (2.0, True)
+    """
+    from armstrong.calibration import calibrate
+
+    return calibrate(
         recording.samples,
         intrinsics=recording.intrinsics,
         tag_size_mm=float(recording.header["tag_size_mm"]),
         ex=ex,
         facts=recording.facts,
+        frames=recording.sample_frames(),
+        **options,
     )
+
+
+def _eye_to_hand_recording(recording: Any, utils: Any) -> dict[str, Any]:
+    """The demo's calibration on the recording's samples (the same call, the same exercises)."""
+    from armstrong.exercises import load_on_rig
+
+    facts = recording.facts  # a simulated session's seed: the reference solutions get that rig's mount
+    ex = load_on_rig(utils, facts.get("seed") if facts.get("backend") == "sim" else None)
+    result = calibrate_eye_to_hand(recording, ex)
+    noise = result.refinement.noise if result.refinement is not None else None
+    uncertainty = None
+    if result.uncertainty is not None:
+        uncertainty = {**result.uncertainty, "corner_noise": noise.as_dict() if noise is not None else None}
     return {
         "configuration": "eye_to_hand",
         "method": result.method,
@@ -137,9 +193,10 @@ def _eye_to_hand_recording(recording: Any, utils: Any) -> dict[str, Any]:
         "T_base_camera": np.asarray(result.T_base_camera).tolist(),
         "T_ee_tag": np.asarray(ex.get_gripper_to_tag()).tolist(),
         "estimates": {name: np.asarray(T).tolist() for name, T in result.estimates.items()},
-        "uncertainty": result.uncertainty,
-        "uncertainty_kind": "least-squares covariance at the noise the residuals show (per-pose corner bias, the "
-        "arm's pose error) plus the lab's tolerances; rotation and translation together at 95 %",
+        "uncertainty": uncertainty,
+        "uncertainty_kind": "least-squares covariance at the noise the frames and residuals show (frame noise over "
+        "each pose's frames, per-pose corner bias, the arm's pose error) plus the lab's tolerances; rotation and "
+        "translation together at 95 %",
         "floor": result.floor,
         "verdict": [v.as_dict() for v in result.verdict],
         "residuals": {
@@ -151,53 +208,170 @@ def _eye_to_hand_recording(recording: Any, utils: Any) -> dict[str, Any]:
     }
 
 
-def _redetected(recording: Any) -> list[Any]:
-    """The samples with their tag found again in the saved colour images (a pose without one is kept as saved)."""
+def _redetect(recording: Any) -> None:
+    """Find the tag again in every saved colour image: each pose's frames, and its sample from the first.
+
+    A frame without an image keeps its saved detection (a pose without images is kept as saved).
+    """
     from dataclasses import replace
 
     from armstrong.calibration.collect import DetectedTag
     from armstrong.markers.apriltag import find_tag
 
-    header, out = recording.header, []
-    for sample in recording.samples:
-        if not recording.images.get(sample.index, {}).get("color", [None])[0]:
-            out.append(sample)
-            continue
-        image = recording.load_color(sample.index)
-        found = DetectedTag(
-            find_tag(image, recording.intrinsics, header["tag_size_mm"], header["tag_id"], header["tag_family"])
-        )
-        out.append(
-            replace(
-                sample,
-                pose_R=found.pose_R,
-                pose_t_m=found.pose_t.reshape(3),
-                corners_px=found.corners_px,
-                center_px=found.center_px,
-                decision_margin=found.decision_margin,
-                pose_err=found.pose_err,
+    header = recording.header
+    for n, sample in enumerate(recording.samples):
+        paths = recording.images.get(sample.index, {}).get("color", [])
+        frames = recording.frames.get(sample.index, [])
+        first = None
+        for k, frame in enumerate(frames):
+            if k >= len(paths) or not paths[k]:
+                continue
+            image = recording.load_color(sample.index, k)
+            tag = DetectedTag(
+                find_tag(image, recording.intrinsics, header["tag_size_mm"], header["tag_id"], header["tag_family"])
             )
-        )
-    return out
+            frames[k] = {
+                **frame,
+                "corners_px": tag.corners_px.tolist(),
+                "pose_R": np.asarray(tag.pose_R).tolist(),
+                "pose_t_m": tag.pose_t.reshape(3).tolist(),
+            }
+            first = tag if k == 0 else first
+        if first is not None:
+            tag = first
+            recording.samples[n] = replace(
+                sample,
+                pose_R=tag.pose_R,
+                pose_t_m=tag.pose_t.reshape(3),
+                corners_px=tag.corners_px,
+                center_px=tag.center_px,
+                decision_margin=tag.decision_margin,
+                pose_err=tag.pose_err,
+            )
 
 
-def _recording_data(recording: Any) -> Any:
-    """An eye-in-hand recording's views as importer data: each pose's mean corners, one solvePnP."""
+def _recording_data(recording: Any) -> tuple[Any, Any]:
+    """An eye-in-hand recording's views: as the demo's :class:`~armstrong.sim.eye_in_hand.Samples` (every frame's
+    corners, one solvePnP on their mean, as ``measure_marker`` does), and as importer data (the means)."""
     from armstrong.calibration.importers import Imported
     from armstrong.markers.pose import marker_corners_mm, pose_from_corners, reprojection_rms_px
+    from armstrong.sim.eye_in_hand import Samples
 
     size = float(recording.header["tag_size_mm"])
     intrinsics = recording.intrinsics
-    E, C, seen, rms = [], [], [], []
+    E, C, frames, seen, rms = [], [], [], [], []
     for view in recording.views:
-        corners = recording.frame_corners(int(view["index"])).mean(axis=0)
+        corners = recording.frame_corners(int(view["index"]))
         E.append(np.asarray(view["T_base_ee"], dtype=float))
-        C.append(pose_from_corners(corners, size, intrinsics))
-        seen.append(corners)
-        rms.append(reprojection_rms_px(C[-1], corners, size, intrinsics))
+        C.append(pose_from_corners(corners.mean(axis=0), size, intrinsics))
+        frames.append(corners)
+        seen.append(corners.mean(axis=0))
+        rms.append(reprojection_rms_px(C[-1], seen[-1], size, intrinsics))
     if len(E) < 3:
         raise ArmstrongError(f"{recording.folder}: {len(E)} views saw the marker; at least 3 are needed")
-    return Imported("eye_in_hand", E, C, intrinsics, size, rms, marker_corners_mm(size), seen, source="armstrong")
+    nan = np.full((4, 4), np.nan)
+    samples = Samples(E, C, frames, intrinsics, size, nan, nan, float("nan"))
+    return samples, Imported(
+        "eye_in_hand", E, C, intrinsics, size, rms, marker_corners_mm(size), seen, source="armstrong"
+    )
+
+
+def calibrate_views(samples: Any, *, tolerances: dict[str, float] | None = None) -> dict[str, Any]:
+    """Eye-in-hand: every solver, the refinement and its bounds on one session's views, every frame of each.
+
+    The one call ``armstrong demo --eye-in-hand`` and ``armstrong calibrate`` (on the kit's eye-in-hand
+    recordings) make: :func:`~armstrong.calibration.eye_in_hand.refine`, then
+    :func:`~armstrong.calibration.eye_in_hand.bounds`, whose noise model takes the frame noise from the
+    scatter of each pose's frames and fits the per-pose bias (never divided by the frames) and the
+    flange's pose error to what the fit leaves on their means.
+
+    Parameters
+    ----------
+    samples : armstrong.sim.eye_in_hand.Samples
+        ``corners_px[i]`` every frame's corners at pose ``i``, (k_i, 4, 2); ``noise_px`` is set here
+        (the fitted noise of a pose's mean corners, px).
+    tolerances : dict, optional
+        The rig's tolerances for the bounds (:func:`armstrong.calibration.tolerances.rig_tolerances`).
+
+    Returns
+    -------
+    dict
+        ``T_ee_camera``, ``T_base_marker`` (4x4 mm), ``estimates`` (per method), ``bounds`` (what
+        :func:`~armstrong.calibration.eye_in_hand.bounds` returns), ``floor`` (its RMS and
+        ``corner_noise_px``), ``residuals`` (per view, ``E X C`` against the marker: ``rotation_deg``,
+        ``translation_mm``) and ``verdict`` (``[{"code", "message"}]``).
+
+    Examples
+    --------
+    >>> from armstrong.sim.eye_in_hand import synthetic_samples
+    >>> views = calibrate_views(synthetic_samples(8, noise_px=0.3, bias_px=0.1, detections_per_pose=3, seed=1))
+    >>> round(views["bounds"]["noise"].frames, 6), [v["code"] for v in views["verdict"]]
+    (3.0, [])
+    """
+    from armstrong.calibration import eye_in_hand as eih
+    from armstrong.transforms import pose_error
+
+    X, M = eih.refine(samples)
+    estimates = eih.solve_all(samples, skip=("refined",))  # three_pose: once notebook 09's exercise is written
+    estimates["refined"] = X
+    fit = eih.bounds(samples, X, M, tolerances=tolerances)
+    samples.noise_px = fit["noise"].pose_px
+    pairs = zip(samples.T_base_ee, samples.T_camera_marker, strict=True)
+    per_view = [pose_error(E @ X @ C, M) for E, C in pairs]
+    return {
+        "T_ee_camera": X,
+        "T_base_marker": M,
+        "estimates": estimates,
+        "bounds": fit,
+        "floor": {**fit["rms"], "corner_noise_px": samples.noise_px},
+        "residuals": {"rotation_deg": [r for r, _ in per_view], "translation_mm": [t for _, t in per_view]},
+        "verdict": _views_verdict(len(per_view), samples.noise_px),
+    }
+
+
+def _views_verdict(poses: int, corner_noise_px: float) -> list[dict[str, str]]:
+    """What to improve, as the eye-to-hand verdict says it: ``{"code", "message"}`` items."""
+    verdict = []
+    if poses < 6:
+        verdict.append({"code": "too_few", "message": f"only {poses} poses: use 10 or more, tilted different ways"})
+    if corner_noise_px > 1.0:
+        verdict.append(
+            {
+                "code": "residuals",
+                "message": f"the corners fit to {corner_noise_px:.1f} px only: "
+                "check the marker is flat and the lighting even",
+            }
+        )
+    return verdict
+
+
+def _eye_in_hand_recording(recording: Any) -> dict[str, Any]:
+    """The eye-in-hand demo's calibration (:func:`calibrate_views`) on a kit recording's views."""
+    from armstrong.calibration.tolerances import rig_tolerances
+
+    samples, data = _recording_data(recording)
+    views = calibrate_views(samples, tolerances=rig_tolerances(recording.facts))
+    X, M, fit = views["T_ee_camera"], views["T_base_marker"], views["bounds"]
+    own_px = float(np.sqrt(np.mean(np.square(data.corner_rms_px))))
+    return {
+        "configuration": "eye_in_hand",
+        "method": "refined",
+        "samples": len(samples.T_base_ee),
+        "T_ee_camera": X.tolist(),
+        "T_base_target": M.tolist(),
+        "estimates": {k: np.asarray(v).tolist() for k, v in views["estimates"].items()},
+        "uncertainty": {**fit["uncertainty"], "corner_noise": fit["noise"].as_dict()},
+        "uncertainty_kind": "least-squares covariance at the noise the frames and residuals show (frame noise over "
+        "each pose's frames, per-pose corner bias, the flange's pose error) plus the intrinsics at the lab's "
+        "tolerances; rotation and translation together at 95 %",
+        "floor": views["floor"],
+        "floor_kind": "least-squares covariance at that noise, the intrinsics left out (RMS)",
+        "arm": fit["arm"],
+        "verdict": views["verdict"],
+        "residuals": views["residuals"],
+        "reprojection_px": {"model": _corner_residual(data, X, M), "each_view_alone": own_px},
+        "facts": recording.facts,
+    }
 
 
 def _hand_eye(data: Any, *, facts: dict[str, Any]) -> dict[str, Any]:
@@ -207,7 +381,7 @@ def _hand_eye(data: Any, *, facts: dict[str, Any]) -> dict[str, Any]:
     from armstrong.transforms import make_transform, pose_error
 
     samples = virtual_samples(data)
-    X_refined, M_refined = eih.refine(samples)
+    X_refined, M_refined = eih.refine(samples, shared_offset=data.detector_offset)
     estimates = {name: eih.solve(samples, name) for name in eih.METHODS if name != "refined"}
     estimates["refined"] = X_refined
     samples.noise_px = eih.corner_noise_px(samples, X_refined, M_refined)
@@ -221,7 +395,7 @@ def _hand_eye(data: Any, *, facts: dict[str, Any]) -> dict[str, Any]:
     X, M = (X_ls, M_ls) if arm_noise else (X_refined, M_refined)
     pairs = list(zip(samples.T_base_ee, samples.T_camera_marker, strict=True))
     per_view = [pose_error(E @ X @ C, M) for E, C in pairs]
-    bound = _jackknife_95(samples, method, X)
+    bound = _jackknife_95(samples, method, X, data.detector_offset)
     verdict = []
     if arm_noise:
         r = np.sqrt(np.mean([p[0] ** 2 for p in per_view]))
@@ -291,7 +465,7 @@ def _corner_residual(data: Any, X: np.ndarray, M_centred: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.concatenate(squares))))
 
 
-def _jackknife_95(samples: Any, method: str, X_full: np.ndarray) -> dict[str, float]:
+def _jackknife_95(samples: Any, method: str, X_full: np.ndarray, offset: bool) -> dict[str, float]:
     """95 % bounds of ``X``'s error from leave-one-view-out refits (each view's bias counts once)."""
     from scipy import stats
 
@@ -313,7 +487,9 @@ def _jackknife_95(samples: Any, method: str, X_full: np.ndarray) -> dict[str, fl
             samples.T_base_marker_true,
             samples.noise_px,
         )
-        X_k = _least_squares(part)[0] if method == "least_squares" else eih.refine(part, X_full)[0]
+        X_k = (
+            _least_squares(part)[0] if method == "least_squares" else eih.refine(part, X_full, shared_offset=offset)[0]
+        )
         deltas.append(
             np.r_[np.rad2deg(axis_angle_from_rotation(X_full[:3, :3].T @ X_k[:3, :3])), X_k[:3, 3] - X_full[:3, 3]]
         )
@@ -332,12 +508,18 @@ def _write_calibration(path: Path, report: dict[str, Any]) -> Path:
 
     record = {"format": CALIBRATION_FORMAT, "version": FORMAT_VERSION, "units": "mm", "created": _now_iso()}
     record.update(json_safe({k: v for k, v in report.items() if k != "files"}))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as handle:
-        json.dump(record, handle, indent=2, allow_nan=False)
-        handle.write("\n")
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            json.dump(record, handle, indent=2, allow_nan=False)
+            handle.write("\n")
+        os.replace(tmp, path)
+    except OSError as exc:  # a read-only folder (public data), a file where a folder should be
+        raise CalibrationFileError(
+            f"could not write the calibration file {path} ({exc.strerror or exc}): give --out a file or folder "
+            "you can write to"
+        ) from None
     return path
 
 
@@ -387,7 +569,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--eye-in-hand", action="store_true", default=None, help="the data are eye-in-hand (checked against the files)"
     )
-    parser.add_argument("--out", default=None, help="the calibration file (default FOLDER/calibration.json)")
+    parser.add_argument(
+        "--out", default=None, help="the calibration file, or a folder for calibration.json (default: FOLDER's)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--utils", default="auto", help="whose exercises the eye-to-hand chain uses (as demo)")
     parser.add_argument(

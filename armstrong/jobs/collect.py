@@ -97,7 +97,7 @@ def collect(
     if which == "sim" and devices is None:
         seed = settings.SEED.get(None if seed is None else str(seed))
     if eye_in_hand:
-        return _collect_eye_in_hand(out, samples, frames, resume, which, port, seed, progress)
+        return _collect_eye_in_hand(out, samples, frames, resume, which, port, seed, progress, profile)
     from armstrong import sim
     from armstrong.markers.tag import WORKSHOP_TAG
     from armstrong.realsense import get_depth_scale, get_intrinsics, initialize_pipeline
@@ -163,6 +163,7 @@ def _collect_eye_in_hand(
     port: str | None,
     seed: Any,
     progress: bool,
+    profile: str | None = None,
 ) -> dict[str, Any]:
     """The myCobot session: one sighting of the marker plans the views; each view's frames are saved."""
     from tqdm import tqdm
@@ -177,7 +178,7 @@ def _collect_eye_in_hand(
     if which == "sim":
         from armstrong.sim.rig import seed_from
 
-        marker = reset_eye_in_hand(seed_from(seed)).rig.marker
+        marker = reset_eye_in_hand(seed_from(seed), profile=profile).rig.marker
     else:
         marker = TABLE_STAG
     arm = connect(port, backend=which)
@@ -200,7 +201,9 @@ def _collect_eye_in_hand(
     if which == "sim":
         from armstrong.sim.eye_in_hand import get_eye_in_hand_world
 
-        facts["seed"] = facts["arm"]["seed"] = get_eye_in_hand_world().seed
+        world = get_eye_in_hand_world()  # its seed and profile: the bounds take the ideal rig's intrinsics as exact
+        facts["seed"] = facts["arm"]["seed"] = world.seed
+        facts["arm"]["profile"] = world.errors.profile
     tag = {"kind": marker.kind, "family": marker.family or marker.kind, "tag_id": marker.marker_id}
     writer = RecordingWriter(
         folder,

@@ -49,11 +49,11 @@ from armstrong import settings
 from armstrong.backend import resolve as resolve_backend
 from armstrong.calibration import (
     CalibrationResult,
-    calibrate,
     collect_samples,
     load_calibration,
     naive_average_failure_case,
     plan_poses,
+    read_recording,
     sample_T_base_ee,
     save_calibration,
     sim_visibility,
@@ -61,6 +61,7 @@ from armstrong.calibration import (
 from armstrong.camera import Intrinsics
 from armstrong.errors import ArmstrongError, NoDepthError, UnsafeTargetError
 from armstrong.exercises import Exercises, describe, load_on_rig
+from armstrong.jobs.calibrate import calibrate_eye_to_hand
 from armstrong.jobs.clickgo import go_to_point, pixel_of_point, point_from_depth, point_from_plane
 from armstrong.jobs.report import DEFAULT_OUT_DIR, DEFAULT_SAMPLES, json_safe
 from armstrong.markers.tag import WORKSHOP_TAG
@@ -210,15 +211,9 @@ def run_demo(
         timings["collect"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        result = calibrate(
-            log.samples,
-            intrinsics=intrinsics,
-            tag_size_mm=tag_size_mm,
-            drop_outliers=drop_outliers,
-            refine_estimate=refine,
-            ex=ex,
-            facts=log.facts,
-        )
+        # armstrong calibrate's call on the recording collect_samples wrote (every frame of each pose)
+        recording = read_recording(samples_path)
+        result = calibrate_eye_to_hand(recording, ex, drop_outliers=drop_outliers, refine_estimate=refine)
         save_calibration(calibration_path, result)
         T_estimate = load_calibration(calibration_path)
         timings["calibrate"] = time.perf_counter() - t

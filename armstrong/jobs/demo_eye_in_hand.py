@@ -62,6 +62,7 @@ def run_eye_in_hand_demo(
     ['max', 'median']
     """
     from armstrong.calibration.tolerances import rig_tolerances
+    from armstrong.jobs.calibrate import calibrate_views
     from armstrong.jobs.tracking import circle_path, flange_above, track
     from armstrong.mycobot import MyCobot
     from armstrong.robots.mycobot import coords_from_transform, forward
@@ -75,15 +76,15 @@ def run_eye_in_hand_demo(
     say(f"eye-in-hand demo: seed {world.seed}, myCobot {world.rig.model}, {marker} marker; collecting {poses} poses")
     samples = eih.collect_samples(world, poses, frames=frames, seed=world.seed)
     say(f"calibrating on {len(samples.T_base_ee)} poses by {len(eih.METHODS)} methods")
-    T_ee_camera, T_base_marker = eih.refine(samples)
-    estimates = eih.solve_all(samples, skip=("refined",))  # three_pose: once notebook 09's exercise is written
-    estimates["refined"] = T_ee_camera
-    # The floor: the least-squares covariance of these poses at the noise the fit shows; the bounds add
-    # the camera's intrinsics at the lab's tolerances (none on the ideal rig, whose intrinsics are exact).
-    tolerances = rig_tolerances({"arm": {"backend": "sim", "profile": world.errors.profile}})
-    fit = eih.bounds(samples, T_ee_camera, T_base_marker, tolerances=tolerances)
-    samples.noise_px = fit["noise"].pose_px
-    floor = {**fit["rms"], "corner_noise_px": samples.noise_px}
+    # The same call as armstrong calibrate's on a recording. The floor: the least-squares covariance of these
+    # poses at the noise the fit shows; the bounds add the camera's intrinsics at the lab's tolerances (none on
+    # the ideal rig, whose intrinsics are exact).
+    views = calibrate_views(
+        samples, tolerances=rig_tolerances({"arm": {"backend": "sim", "profile": world.errors.profile}})
+    )
+    T_ee_camera, T_base_marker, estimates, fit = (
+        views[k] for k in ("T_ee_camera", "T_base_marker", "estimates", "bounds")
+    )
 
     say(f"tracking the moving marker for {track_s:g} s (simulated time)")
     arm = MyCobot(world.arm, backend="sim", model=world.rig.model)
@@ -107,9 +108,6 @@ def run_eye_in_hand_demo(
         truth=lambda: (world.T_base_camera(), world.T_base_marker()),
     )
     rotation_deg, translation_mm = pose_error(T_ee_camera, world.rig.T_ee_camera)
-    # Per pose: how far its own marker pose (E X C) lies from the fitted marker.
-    pairs = zip(samples.T_base_ee, samples.T_camera_marker, strict=True)
-    residuals = [pose_error(E @ T_ee_camera @ C, T_base_marker) for E, C in pairs]
     return {
         "backend": "sim",
         "mode": "eye_in_hand",
@@ -124,36 +122,17 @@ def run_eye_in_hand_demo(
         "T_base_marker_true": samples.T_base_marker_true.tolist(),
         "error": {"rotation_deg": rotation_deg, "translation_mm": translation_mm},
         "methods": eih.method_errors(samples, estimates),
-        "floor": floor,
+        "floor": views["floor"],
         "profile": world.errors.profile,
         "faults": world.errors.as_dict(),
         "uncertainty": fit["uncertainty"],
         "corner_noise": fit["noise"].as_dict(),
-        "residuals": {
-            "rotation_deg": [r for r, _ in residuals],
-            "translation_mm": [t for _, t in residuals],
-        },
-        "verdict": _verdict(len(samples.T_base_ee), samples.noise_px),
+        "residuals": views["residuals"],  # per pose: how far its own marker pose (E X C) lies from the fitted one
+        "verdict": views["verdict"],
         "tracking_error_mm": log.summary(),
         "tracking": {"cycles": len(log.error_mm), "lost": log.lost, "refused": log.refused, "seconds": track_s},
         "elapsed_s": time.monotonic() - started,
     }
-
-
-def _verdict(poses: int, corner_noise_px: float) -> list[dict[str, str]]:
-    """What to improve, as the eye-to-hand demo's verdict: ``{"code", "message"}`` items."""
-    verdict = []
-    if poses < 6:
-        verdict.append({"code": "too_few", "message": f"only {poses} poses: use 10 or more, tilted different ways"})
-    if corner_noise_px > 1.0:
-        verdict.append(
-            {
-                "code": "residuals",
-                "message": f"the corners fit to {corner_noise_px:.1f} px only: "
-                "check the marker is flat and the lighting even",
-            }
-        )
-    return verdict
 
 
 def format_report(report: dict[str, Any]) -> str:

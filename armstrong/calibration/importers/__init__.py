@@ -57,6 +57,16 @@ class Imported:
     published : dict
         The tool's own answer where its documentation gives it (4x4 mm, by name).
     source : str
+    detector_offset : bool
+        Whether the four corners the refinement sees are a square marker's detected corners
+        (an AprilTag's, an STag's): a detector finds such a corner from the square's edges, so
+        blur and its threshold move every corner along its diagonal by the same offset at every
+        pose, which the refinement then estimates. False for a chessboard (its corners are saddle
+        points, which ``cv::cornerSubPix`` finds where the gradient is symmetric: growing the dark
+        squares does not move them) and for poses read from files: their virtual square's corners
+        are projected from a pose, and a shared offset along its diagonals is only a scale of the
+        square, i.e. a change of every view's depth, which soaks up the arm's pose errors instead
+        (``docs/methods.md``, ViSP's eye-in-hand data).
     """
 
     configuration: str
@@ -70,6 +80,7 @@ class Imported:
     published: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = ""
     target_centre_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    detector_offset: bool = False
 
 
 def pinhole(intrinsics: Intrinsics) -> Intrinsics:

@@ -80,13 +80,17 @@ def read_opencv(folder: str | os.PathLike[str], *, span_mm: float = DATASET1_SPA
     folder = Path(folder)
     try:
         return _read(folder, span_mm)
-    except (ValueError, IndexError) as exc:  # a word that is not a number, a file cut short
+    except (ValueError, IndexError, OverflowError) as exc:  # not a number, a file cut short, a count of "inf"
         raise CalibrationFileError(f"{folder}: the text files are not OpenCV's layout ({exc})") from None
 
 
 def _read(folder: Path, span_mm: float) -> Imported:
     robot = _numbers(folder / "robot_cali.txt")
     count = int(float(robot[0]))
+    if count < 3:
+        raise CalibrationFileError(
+            f"{folder / 'robot_cali.txt'} announces {count} poses: a calibration needs 3 or more"
+        )
     if len(robot) - 1 < 16 * count:
         raise CalibrationFileError(f"{folder / 'robot_cali.txt'} announces {count} poses but holds fewer")
     T_ee_base = [_matrix(robot[1 + 16 * i : 17 + 16 * i], f"robot_cali.txt pose {i}") for i in range(count)]

@@ -336,5 +336,14 @@ def _read_tag_views(folder, numbers, images, poses, intrinsics, target) -> Impor
         rms.append(error)
         seen.append(uv)
     return Imported(
-        "eye_to_hand", E, C, intrinsics, size, rms, marker_corners_mm(size), seen, source=f"ViSP eye-to-hand {folder}"
+        "eye_to_hand",
+        E,
+        C,
+        intrinsics,
+        size,
+        rms,
+        marker_corners_mm(size),
+        seen,
+        source=f"ViSP eye-to-hand {folder}",
+        detector_offset=True,  # the virtual square is the tag itself: its detected corners share the offset
     )
