@@ -14,7 +14,7 @@ import armstrong.sim as sim
 from armstrong.calibration import RecordingWriter, TagCamera, plan_poses, read_recording, rig_facts, sim_visibility
 from armstrong.errors import CalibrationFileError
 from armstrong.exercises import load
-from armstrong.jobs.calibrate import calibrate_recording
+from armstrong.jobs.calibrate import calibrate_recording, format_report
 from armstrong.jobs.collect import collect
 from armstrong.markers.tag import WORKSHOP_TAG
 from armstrong.transforms import pose_error
@@ -130,6 +130,7 @@ def test_eye_in_hand_collect_then_calibrate(tmp_path):
     truth = get_eye_in_hand_world().rig.T_ee_camera
     rotation_deg, translation_mm = pose_error(np.array(report["T_ee_camera"]), truth)
     assert rotation_deg < 1.0 and translation_mm < 3.0, (rotation_deg, translation_mm)
+    assert "px frame to frame" in format_report(report)
     with pytest.raises(Exception, match="eye-in-hand session"):
         calibrate_recording(tmp_path / "flange", eye_in_hand=False)
     # the demo's code on the same frames: its measurement (the saved PNGs through measure_marker) and its fit
@@ -209,3 +210,8 @@ def test_the_cli_verbs_are_thin_and_say_what_is_wrong(tmp_path):
     assert report.returncode == 0, report.stderr
     out = json.loads(report.stdout)
     assert out["configuration"] == "eye_to_hand" and np.array(out["T_base_camera"]).shape == (4, 4)
+    assert out["uncertainty"]["corner_noise"]["frame_px"] is None  # one frame per pose: NaN, as JSON's null
+    (tmp_path / "into").mkdir()
+    table = run("calibrate", str(tmp_path / "cli"), "--out", str(tmp_path / "into"), "--utils", "solutions")
+    assert table.returncode == 0 and (tmp_path / "into" / "calibration.json").is_file(), table.stderr
+    assert "one frame each: not split into frame and bias" in table.stdout

@@ -552,6 +552,16 @@ def format_report(report: dict[str, Any]) -> str:
             f"  95 % bound: {bound['rotation_deg']:.3f} deg, {bound['translation_mm']:.2f} mm "
             f"({report['uncertainty_kind']})"
         )
+    noise = (bound or {}).get("corner_noise")
+    if noise and np.isfinite(noise["frame_px"]):
+        lines.append(
+            f"  corner noise: {noise['frame_px']:.3f} px frame to frame, {noise['bias_px']:.3f} px per-pose bias "
+            f"({noise['frames']:.3g} frames per pose)"
+        )
+    elif noise:
+        lines.append(
+            f"  corner noise: {noise['bias_px']:.3f} px per pose (one frame each: not split into frame and bias)"
+        )
     floor = report.get("floor")
     if floor:
         lines.append(f"  floor: {floor['rotation_deg']:.3f} deg, {floor['translation_mm']:.2f} mm")
