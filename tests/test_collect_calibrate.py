@@ -161,6 +161,14 @@ def test_eye_in_hand_collect_then_calibrate(tmp_path):
     )
 
 
+def test_eye_in_hand_collect_builds_the_profile_it_is_given_and_records_it(tmp_path):
+    from armstrong.sim.eye_in_hand import get_eye_in_hand_world
+
+    collect(tmp_path / "real", samples=3, frames=1, eye_in_hand=True, seed=1, profile="realistic", progress=False)
+    assert get_eye_in_hand_world().errors.profile == "realistic"  # the tests' environment says ideal
+    assert read_recording(tmp_path / "real").header["arm"]["profile"] == "realistic"  # the bounds' tolerances
+
+
 def test_the_students_loop_writes_the_same_recording_as_armstrong_collect(tmp_path):
     from armstrong.dobot import connect
     from armstrong.markers.tag import T_EE_TAG
