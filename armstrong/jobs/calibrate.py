@@ -1,11 +1,13 @@
 """``armstrong calibrate FOLDER``: solve a recording, the kit's own or another tool's, and say how good it is.
 
 ``--format armstrong`` (the default) reads a folder ``armstrong collect`` (or the students' loop)
-wrote; eye-to-hand runs exactly what the demo and the notebooks run
-(:func:`armstrong.calibration.calibrate`: the per-sample chain, the averages, the refinement on the
-corners, the verdict and the 95 % bounds). Eye-in-hand recordings (``--eye-in-hand``, or the
-recording's own header) and the imported formats run every solver of
-:mod:`armstrong.calibration.eye_in_hand` and its refinement on the same views:
+wrote, and runs the demos' own call on every frame of each pose: eye-to-hand
+:func:`calibrate_eye_to_hand` (:func:`armstrong.calibration.calibrate`: the per-sample chain, the
+averages, the refinement on the corners, the verdict and the 95 % bounds), eye-in-hand
+(``--eye-in-hand``, or the recording's own header) :func:`calibrate_views` (every solver of
+:mod:`armstrong.calibration.eye_in_hand`, its refinement and bounds). Each pose's frames give the
+frame noise, and what the fit leaves on their means the per-pose bias (``uncertainty["corner_noise"]``).
+The imported formats (one image per view) run every solver and the refinement on their views:
 
 - ``--format visp``: ViSP's hand-eye folders (``data-eye-in-hand``: a chessboard seen by a camera
   on the flange; ``data-eye-to-hand``: an AprilTag on the hand seen by a fixed camera);
