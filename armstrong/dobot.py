@@ -35,7 +35,7 @@ from armstrong import settings
 from armstrong.arm import Pose, check_target, plan_path
 from armstrong.backend import banner, resolve
 from armstrong.errors import ArmstrongError, HardwareError
-from armstrong.robots.magician import SUCTION_CUP_TOOL
+from armstrong.robots.magician import HOME_POSITION, HOMING_JOINTS_DEG, SUCTION_CUP_TOOL, forward
 from armstrong.robots.magician_driver import DEFAULT_SPEED_PCT, HOMING_TIMEOUT_S, MagicianDriver
 from armstrong.robots.magician_protocol import describe_alarm
 
@@ -164,9 +164,7 @@ class Dobot:
         self._queue_end = None if wait else target
 
     def park(self, wait: bool = True) -> None:
-        """Go to the kit's parking pose, ``armstrong.sim.arm.HOME_POSITION`` (240, 0, 75, 0): a plain move."""
-        from armstrong.sim.arm import HOME_POSITION
-
+        """Go to the kit's parking pose, ``armstrong.robots.magician.HOME_POSITION`` (240, 0, 75, 0): a plain move."""
         self.move_to(*HOME_POSITION, wait=wait)
 
     def home(self) -> None:
@@ -176,9 +174,6 @@ class Dobot:
         (259.1, 0, -8.5)), then goes to the home parameters, set to ``HOME_POSITION``. Both points
         are checked first. Up to :data:`HOMING_TIMEOUT_S`.
         """
-        from armstrong.robots.magician import HOMING_JOINTS_DEG, forward
-        from armstrong.sim.arm import HOME_POSITION
-
         driver = self._live()
         tool = self.tool
         check_target(*forward(*HOMING_JOINTS_DEG, tool=tool), table_z_mm=self.table_z_mm, tool=tool)  # limit switches

@@ -86,8 +86,13 @@ JOINT_LIMITS_DEG: tuple[tuple[float, float], ...] = ((-90.0, 90.0), (0.0, 85.0),
 #: Range of the elbow angle ``90 + J2 - J3`` (deg) the parallelogram linkage allows.
 ELBOW_LIMITS_DEG = (20.0, 135.0)
 #: Joints after the Magician's homing procedure (it then reports x=259.1, y=0, z=-8.5, r=0).
-#: The kit's parking pose, ``armstrong.sim.arm.HOME_POSITION``, is higher, clear of the objects.
+#: The kit's parking pose, :data:`HOME_POSITION`, is higher, clear of the objects.
 HOMING_JOINTS_DEG = (0.0, 45.0, 45.0, 0.0)
+#: The kit's home (parking pose), x, y, z (mm), r (deg): the arm raised over the middle of the
+#: workspace (J near (0, 20, 20, 0)), the tag facing up at the camera and no object hidden below
+#: the arm on any rig. (The Magician's own homing position, (259.1, 0, -8.5), hangs low over the
+#: objects and hides some of them from the camera.)
+HOME_POSITION: tuple[float, float, float, float] = (240.0, 0.0, 75.0, 0.0)
 #: The work surface in the base frame: the reported ``z`` (mm) at which the suction cup's tip
 #: touches the table the Magician stands on. The base frame's origin is at the height of the
 #: J2/J3 motor axes, well above the table, so this is negative. Workshops measure it by

@@ -48,24 +48,21 @@ import numpy as np
 from armstrong.arm import CLEARANCE_MM, PATH_STEP_MM, Joints, Pose, Position, check_target, plan_path
 from armstrong.errors import ArmstrongError, UnsafeTargetError
 from armstrong.robots.magician import (
+    HOME_POSITION,
+    HOMING_JOINTS_DEG,
     SUCTION_CUP_TOOL,
     forward,
     inverse,
     inverse_unchecked,
-    link_points,
     ptp_duration_s,
 )
 from armstrong.robots.magician_protocol import Alarm, describe_alarm
+from armstrong.sim.arm_solids import magician_solids
 from armstrong.sim.rig import Rig, Solid
 from armstrong.transforms import make_transform, rot_z
 
 __all__ = ["SimArm", "PTPParams", "HOME_POSITION", "REPEATABILITY_MM", "NOISE_SIGMA_MM", "MOTION_MODES"]
 
-#: The kit's home, x, y, z (mm), r (deg): the arm raised over the middle of the workspace
-#: (J near (0, 20, 20, 0)), the tag facing up at the camera and no object hidden below the
-#: arm on any rig. (The Magician's own homing position, (259.1, 0, -8.5), hangs low over the
-#: objects and hides some of them from the camera.)
-HOME_POSITION: tuple[float, float, float, float] = (240.0, 0.0, 75.0, 0.0)
 #: The Magician's specified position repeatability, mm.
 REPEATABILITY_MM = 0.2
 #: Standard deviation per axis of the stop error that gives that repeatability (ISO 9283), mm.
@@ -73,10 +70,6 @@ NOISE_SIGMA_MM = REPEATABILITY_MM / 3.62
 #: How a PTP move is timed: straight line (the Magician's MOVL, what pydobot sends), joint
 #: interpolated (MOVJ), or JUMP (up by the jump height, across, down).
 MOTION_MODES = ("movl", "movj", "jump")
-#: Height of the suction cup's body above its tip and how far below the tag plate the tag's
-#: post stops (the camera draws the plate itself at ``T_base_ee @ T_ee_tag``), mm.
-_CUP_TOP_MM = 50.0
-_POST_GAP_MM = 3.0
 
 
 @dataclass
@@ -543,8 +536,6 @@ class SimArm:
         >>> arm.current_index() == index, arm.get_pose().position == HOME_POSITION
         (True, True)
         """
-        from armstrong.robots.magician import HOMING_JOINTS_DEG
-
         check_target(*forward(*HOMING_JOINTS_DEG, tool=self.tool), table_z_mm=self.rig.table_z_mm, tool=self.tool)
         check_target(x, y, z, r, table_z_mm=self.rig.table_z_mm, tool=self.tool)
         position = (float(x), float(y), float(z), float(r))
@@ -576,50 +567,7 @@ class SimArm:
         return make_transform(rot_z(r, deg=True), np.array([x, y, z]) + error)
 
     def solids(self) -> list[Solid]:
-        """The arm as simple solids for the camera, in its actual pose.
-
-        Returns
-        -------
-        list of armstrong.sim.rig.Solid
-            In this order: base, rotating base, rear arm, forearm, end-effector link, suction
-            cup, end-effector body, tag bracket, tag post. The post rises from the bracket
-            to just below the tag plate at ``T_base_ee @ T_ee_tag`` (the camera draws the
-            plate and the tag).
-        """
+        """The arm as simple solids for the camera, in its actual pose (see :mod:`armstrong.sim.arm_solids`)."""
         with self._lock:
             _, joints = self._current()
-        T_base_ee = self.true_T_base_ee()
-        _, shoulder, elbow, wrist, tool = link_points(joints)
-        table = self.rig.table_z_mm
-        j1 = math.radians(joints[0])
-        normal = np.array([-math.sin(j1), math.cos(j1), 0.0])  # the J2/J3 axes' direction
-        dark, arm_grey, black, metal = (45, 45, 45), (85, 85, 90), (25, 25, 25), (170, 170, 170)
-
-        def link(a: np.ndarray, b: np.ndarray, width: float, thickness: float, color: tuple) -> Solid:
-            d = (b - a) / np.linalg.norm(b - a)
-            R = np.column_stack([d, normal, np.cross(d, normal)])
-            return Solid("box", make_transform(R, (a + b) / 2), (float(np.linalg.norm(b - a)), width, thickness), color)
-
-        def in_ee(center_ee: tuple[float, float, float]) -> np.ndarray:
-            return T_base_ee @ make_transform(t=center_ee)
-
-        tag_z = float(self.rig.T_ee_tag[2, 3])
-        tag_x, tag_y = (float(v) for v in self.rig.T_ee_tag[:2, 3])
-        post_height = tag_z - _POST_GAP_MM - _CUP_TOP_MM
-        base_top, housing_top = table + 30.0, 34.0  # the turning housing rises above the shoulder
-        return [
-            Solid("box", make_transform(t=[0.0, 0.0, table + 15.0]), (158.0, 158.0, 30.0), dark),
-            Solid(
-                "cylinder",
-                make_transform(rot_z(joints[0], deg=True), [0.0, 0.0, (base_top + housing_top) / 2]),
-                (55.0, 55.0, housing_top - base_top),
-                dark,
-            ),
-            link(shoulder, elbow, 40.0, 24.0, arm_grey),
-            link(elbow, wrist, 34.0, 20.0, arm_grey),
-            link(wrist, tool, 30.0, 20.0, arm_grey),
-            Solid("cylinder", in_ee((0.0, 0.0, 5.0)), (9.0, 9.0, 10.0), black),
-            Solid("cylinder", in_ee((0.0, 0.0, (10.0 + _CUP_TOP_MM) / 2)), (15.0, 15.0, _CUP_TOP_MM - 10.0), black),
-            Solid("box", in_ee((tag_x / 2, tag_y / 2, _CUP_TOP_MM - 2.0)), (abs(tag_x) + 6.0, 12.0, 4.0), metal),
-            Solid("cylinder", in_ee((tag_x, tag_y, _CUP_TOP_MM + post_height / 2)), (3.0, 3.0, post_height), metal),
-        ]
+        return magician_solids(joints, self.true_T_base_ee(), self.rig)

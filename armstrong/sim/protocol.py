@@ -51,7 +51,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from armstrong.errors import UnsafeTargetError
-from armstrong.robots.magician import forward, inverse_unchecked, joint_limit_violations
+from armstrong.robots.magician import HOME_POSITION, forward, inverse_unchecked, joint_limit_violations
 from armstrong.robots.magician_protocol import (
     HEADER,
     QUEUE_CAPACITY,
@@ -139,8 +139,6 @@ class MagicianDevice:
         alarm_on_move: int | None = None,
         seed: int = 0,
     ) -> None:
-        from armstrong.sim.arm import HOME_POSITION
-
         self.arm = arm
         self.log = log
         self.alarm_on_move = alarm_on_move
