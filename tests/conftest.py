@@ -15,6 +15,7 @@ os.environ.pop("ARMSTRONG_SEED", None)
 # the realistic profile and its faults ask for them by argument (sim.reset(profile=..., faults=...)).
 os.environ["ARMSTRONG_SIM_PROFILE"] = "ideal"
 os.environ.pop("ARMSTRONG_SIM_FAULTS", None)
+_SUITE_SETTINGS = {name: value for name, value in os.environ.items() if name.startswith("ARMSTRONG_")}
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 
@@ -42,6 +43,25 @@ def workshop_run(tmp_path_factory) -> WorkshopRun:
     staged = notebook_paths(folder)
     execute_notebooks(staged, profile="realistic")  # seed 0: the notebooks' own setup(seed="0")
     return WorkshopRun(folder, {path.stem: nbformat.read(path, as_version=4) for path in staged})
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _fresh_simulator() -> None:
+    """Each test file starts on a fresh simulator and the suite's settings, whatever ran before it.
+
+    Under xdist a file may follow any other on its worker; without this, a test that relies on
+    the world as it finds it (the seed, the arm's pose, an ``ARMSTRONG_*`` variable another
+    file set) passes or fails by the schedule.
+    """
+    import armstrong.sim
+    import armstrong.sim.eye_in_hand
+
+    for name in [name for name in os.environ if name.startswith("ARMSTRONG_")]:
+        if name not in _SUITE_SETTINGS:
+            del os.environ[name]
+    os.environ.update(_SUITE_SETTINGS)
+    armstrong.sim._world = None
+    armstrong.sim.eye_in_hand._world = None
 
 
 def pytest_collection_modifyitems(items: list) -> None:
