@@ -17,11 +17,14 @@ from the release's data (``armstrong/grading/public_checks.json``) in a student 
 
 from __future__ import annotations
 
+import atexit
 import functools
 import hashlib
 import importlib.util
 import json
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -352,7 +355,8 @@ def load_on_rig(choice: str | os.PathLike[str] | None, seed: int | str | None) -
 
     A job that runs the reference on a rig (``armstrong demo``, ``armstrong calibrate`` on a
     simulated recording) needs that rig's mount, not the slides' constant: it gets
-    :func:`reference_for_rig`, written once to a file named by its content in the temp folder.
+    :func:`reference_for_rig`, written once per process to a private temporary folder (made
+    with mode 0700 and removed at exit, so users sharing a hub's ``/tmp`` never share it).
     Any other file, and ``seed`` ``None`` (the hardware: the lab's mount), is :func:`load`'s.
 
     Examples
@@ -360,17 +364,19 @@ def load_on_rig(choice: str | os.PathLike[str] | None, seed: int | str | None) -
     >>> load_on_rig("solutions", 3).get_gripper_to_tag()[:3, :3].diagonal()   # seed 3: the half-turned plate
     array([ 1., -1., -1.])
     """
-    import tempfile
-
     path = utils_path(choice)
     if seed is None or path != SOLUTIONS_UTILS:
         return load(choice)
     source = reference_for_rig(seed)
-    folder = Path(tempfile.gettempdir()) / "armstrong-reference"
-    folder.mkdir(exist_ok=True)
-    mine = folder / f"utils_{hashlib.sha256(source.encode()).hexdigest()[:16]}.py"
-    if not mine.is_file() or mine.read_text(encoding="utf-8") != source:
-        partial = mine.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(source, encoding="utf-8")
-        os.replace(partial, mine)
+    mine = _reference_folder() / f"utils_{hashlib.sha256(source.encode()).hexdigest()[:16]}.py"
+    if not mine.is_file():
+        mine.write_text(source, encoding="utf-8")
     return load(mine)
+
+
+@functools.cache
+def _reference_folder() -> Path:
+    """This process's private folder for :func:`load_on_rig`'s files, removed when it exits."""
+    folder = tempfile.mkdtemp(prefix="armstrong-reference-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return Path(folder)

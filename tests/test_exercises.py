@@ -269,3 +269,24 @@ def test_jobs_running_the_reference_on_a_rig_get_that_rig_s_mount(tmp_path):
     mine = tmp_path / "utils.py"
     mine.write_text("import numpy as np\ndef get_gripper_to_tag():\n    return np.eye(4)\n")
     np.testing.assert_array_equal(exercises.load_on_rig(mine, 3).get_gripper_to_tag(), np.eye(4))  # a student's own
+
+
+def test_the_reference_on_a_rig_is_written_where_no_other_user_can_reach_it(tmp_path, monkeypatch):
+    import stat
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    exercises._reference_folder.cache_clear()
+    shared = tmp_path / "armstrong-reference"  # the old fixed name, made by another user on a shared hub
+    shared.mkdir(mode=0o555)
+    try:
+        ex = exercises.load_on_rig("solutions", 3)
+        from armstrong.markers.tag import MOUNTS
+
+        np.testing.assert_array_equal(ex.get_gripper_to_tag(), MOUNTS["half-turn"].T_ee_tag)
+        folder = ex.path.parent
+        assert folder.parent == tmp_path and folder != shared
+        assert stat.S_IMODE(folder.stat().st_mode) == 0o700  # only this user reads or swaps the file it runs
+    finally:
+        shared.chmod(0o755)
+        exercises._reference_folder.cache_clear()
