@@ -121,7 +121,7 @@ def build_transform(R, t_mm):
            [ 0.,  0.,  1., 30.],
            [ 0.,  0.,  0.,  1.]])
     """
-    raise NotImplementedError("TODO (notebook 02): start from np.eye(4), fill in R and t_mm")
+    raise NotImplementedError("TODO (notebook 02): the 4x4 T from R and t_mm (the block form above)")
 
 
 def compose(T_a_b, T_b_c):
