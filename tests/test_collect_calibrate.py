@@ -94,6 +94,8 @@ def test_calibrate_writes_into_a_folder_given_as_out_and_says_when_it_cannot_wri
     assert json.loads((existing / "calibration.json").read_text())["T_base_camera"] == report["T_base_camera"]
     named = calibrate_recording(folder, utils="solutions", out=tmp_path / "new" / "cal.json")  # a file, made
     assert Path(named["files"]["calibration"]).is_file()
+    slashed = calibrate_recording(folder, utils="solutions", out=f"{tmp_path / 'made'}/")  # a folder, made
+    assert slashed["files"]["calibration"] == str(tmp_path / "made" / "calibration.json")
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     with pytest.raises(CalibrationFileError, match="could not write the calibration file .*--out"):

@@ -73,8 +73,8 @@ def calibrate_recording(
     eye_in_hand : bool, optional
         Must agree with the recording when given (an armstrong recording says which it is).
     out : path-like, optional
-        The calibration file, or a folder to write ``calibration.json`` in (default the recording's
-        folder; for read-only data give another).
+        The calibration file, or a folder (existing, or ending in ``/``) to write ``calibration.json``
+        in (default the recording's folder; for read-only data give another).
     utils : str or path-like
         Whose exercises the eye-to-hand chain uses (as ``armstrong demo --utils``).
     redetect : bool
@@ -122,7 +122,7 @@ def calibrate_recording(
         report = _hand_eye(data, facts={"backend": None, "seed": None, "source": data.source})
     report["format"] = format
     target = Path(out) if out is not None else (folder if folder.is_dir() else folder.parent)
-    if target.is_dir():  # a folder (the default, or --out naming one): the calibration file goes in it
+    if target.is_dir() or str(out).endswith(("/", os.sep)):  # a folder (the default, or --out DIR/): the file in it
         target = target / "calibration.json"
     report["files"] = {"calibration": str(_write_calibration(target, report))}
     return report
