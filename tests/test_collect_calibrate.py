@@ -96,6 +96,10 @@ def test_calibrate_writes_into_a_folder_given_as_out_and_says_when_it_cannot_wri
     assert Path(named["files"]["calibration"]).is_file()
     slashed = calibrate_recording(folder, utils="solutions", out=f"{tmp_path / 'made'}/")  # a folder, made
     assert slashed["files"]["calibration"] == str(tmp_path / "made" / "calibration.json")
+    lines = (folder / "samples.jsonl").read_text().splitlines()  # a sample file from before recordings: no frames
+    bare = [json.dumps({k: v for k, v in json.loads(line).items() if k != "frames"}) for line in lines]
+    (folder / "samples.jsonl").write_text("\n".join(bare) + "\n")
+    assert calibrate_recording(folder, utils="solutions")["T_base_camera"] == report["T_base_camera"]
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     with pytest.raises(CalibrationFileError, match="could not write the calibration file .*--out"):
