@@ -103,3 +103,21 @@ def test_a_corners_covariance_blocks_are_along_and_across_its_diagonal():
     assert d @ C[:2, :2] @ d == pytest.approx(0.09)
     assert np.array([-d[1], d[0]]) @ C[:2, :2] @ np.array([-d[1], d[0]]) == pytest.approx(0.01)
     assert np.all(C[:2, 2:] == 0)  # corners independent of one another
+
+
+def test_the_likelihood_fit_survives_a_search_step_into_variances_no_cholesky_holds():
+    """ed0b4ec: on the residuals of a rendered realistic eye-in-hand session (seed 713, 12 poses x 5
+    frames, saved at the refined fit by ``bench_eye_in_hand.py``), Nelder-Mead stepped to an arm
+    rotation of e^14 rad, where the pose term swamps the corners' in rounding and ``cholesky``
+    raised "Matrix is not positive definite" out of ``bounds``. The fit must score such steps and
+    end where the data are: a flange turn of well under a degree, the corners' tenths of a pixel."""
+    from pathlib import Path
+
+    data = np.load(Path(__file__).parent / "data" / "noise_fit_seed713.npz")
+    groups = [data["arm_rotation"], data["arm_translation"]]
+    variance, (arm_rad, arm_mm) = fit_pose_noise(
+        data["residuals_px"], data["corners_px"], data["frame_variance"], groups, n_parameters=12
+    )
+    assert np.all(np.isfinite(variance)) and np.all(variance > 0)
+    assert np.all(np.sqrt(variance) < 1.0)  # px: the residuals' RMS is 0.84 px, shared with the arm's share
+    assert 0.0 <= np.degrees(arm_rad) < 0.5 and 0.0 < arm_mm < 2.0
