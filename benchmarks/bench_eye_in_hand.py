@@ -11,9 +11,13 @@ Targets (issue #12): the kit's best (three-pose, least squares, refined) within 
 bound at 20 poses, and no worse than OpenCV's best (its five hand-eye methods and both
 robot-world ones) at every pose count.
 
-``--coverage-seeds N`` / ``--rendered-coverage-seeds N`` print instead issue #20's coverage of
-the 95 % bounds (:func:`armstrong.calibration.eye_in_hand.bounds`) over N synthetic or rendered
-sessions, with the frame noise and per-pose bias found.
+``--coverage-seeds N`` prints instead issue #20's coverage table of the 95 % bounds
+(:func:`armstrong.calibration.eye_in_hand.bounds`) on N seeds from ``--first-seed`` (default
+800): synthetic corners, and rendered sessions on the ideal and the realistic profile (``--rows``
+picks some), each count with its Clopper-Pearson 95 % interval, the mean error and bound, and
+RMS error against RMS predicted. Rendered sessions are kept in ``--cache`` between runs (keyed by
+seed, profile and the simulator's sources), so a second run only scores them:
+``python benchmarks/bench_eye_in_hand.py --coverage-seeds 40``.
 
 Then, per seed of ``--demo-seeds``, ``armstrong demo --eye-in-hand`` (rendered images,
 stag-python, tracking) with its time, the refined mount's error and the tracking error; the
@@ -93,62 +97,153 @@ def run(trials: int, noises: list[float]) -> bool:
     return ok
 
 
-def coverage(
-    seeds: list[int], *, rendered: bool, noise: float = 0.10, bias: float = 0.12, profile: str | None = None
-) -> None:
-    """Issue #20's table: how often the true ``T_ee_camera`` lies inside the 95 % bounds (target 90-98 %).
+#: The coverage table's rows: synthetic corners, then rendered sessions on each profile.
+ROWS = ("synthetic", "ideal", "realistic")
+#: What a rendered session depends on: a change to any of these makes the cached sessions stale.
+_SIM_SOURCES = ("sim/eye_in_hand.py", "sim/flange_camera.py", "sim/mycobot_arm.py", "sim/faults.py", "markers/stag.py")
 
-    ``rendered``: the simulated rig (images, stag-python), 12 poses x 5 frames; else synthetic
-    corners with frame noise ``noise`` and per-pose bias ``bias`` (px), the STag figures the issue
-    measured on rendered images. Also the noise split and the arm's pose error :func:`eih.bounds`
-    found (median over seeds), and the bound against the Monte-Carlo spread: the RMS error over
-    seeds beside the RMS the covariance predicts (all of it, and the noise's share alone).
-    ``profile``: the rendered rig's (default ``ARMSTRONG_SIM_PROFILE``); the ideal rig's and the
-    synthetic samples' intrinsics are exact, so their bounds hold the noise alone.
-    """
-    from armstrong.calibration.tolerances import rig_tolerances
+
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) ``level`` interval of a proportion seen ``k`` times in ``n``."""
+    from scipy.stats import beta
+
+    a = (1.0 - level) / 2.0
+    low = 0.0 if k == 0 else float(beta.ppf(a, k, n - k + 1))
+    high = 1.0 if k == n else float(beta.ppf(1.0 - a, k + 1, n - k))
+    return low, high
+
+
+def chance_outside(n: int, p: float = 0.95, low: float = 0.90, high: float = 0.98) -> tuple[float, float]:
+    """How often ``n`` seeds of a bound whose true coverage is ``p`` count below ``low``, and above ``high``."""
+    from scipy.stats import binom
+
+    below = float(binom.cdf(np.ceil(low * n - 1e-9) - 1, n, p))
+    above = float(binom.sf(np.floor(high * n + 1e-9), n, p))
+    return below, above
+
+
+def _cache_key() -> str:
+    import hashlib
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(eih.__file__)))
+    digest = hashlib.sha256()
+    for name in _SIM_SOURCES:
+        with open(os.path.join(root, name), "rb") as f:
+            digest.update(f.read())
+    return digest.hexdigest()[:12]
+
+
+def rendered_session(seed: int, profile: str, cache: str | None, poses: int = 12, frames: int = 5):
+    """The rendered session of a seed (``collect_samples``), from ``cache`` when it holds one for this simulator."""
+    import pickle
+
     from armstrong.sim.eye_in_hand import EyeInHandWorld
 
-    kind = (
-        f"rendered, profile {settings.SIM_PROFILE.get(profile)}"
-        if rendered
-        else f"synthetic (frame {noise:g} px, bias {bias:g} px)"
-    )
-    inside, rows = 0, []
+    path = None
+    if cache:
+        path = os.path.join(cache, f"{profile}-{seed}-{poses}x{frames}-{_cache_key()}.pkl")
+        if os.path.exists(path):
+            with open(path, "rb") as f:
+                return pickle.load(f)
+    samples = eih.collect_samples(EyeInHandWorld(seed, profile=profile), poses, frames=frames, seed=seed)
+    if path:
+        os.makedirs(cache, exist_ok=True)
+        with open(path + ".part", "wb") as f:
+            pickle.dump(samples, f)
+        os.replace(path + ".part", path)  # a run stopped mid-write leaves no half session
+    return samples
+
+
+def coverage_row(row: str, seeds: list[int], *, cache: str | None = None) -> dict:
+    """Issue #20's coverage of the 95 % bounds (:func:`eih.bounds`) on one row of :data:`ROWS`.
+
+    ``synthetic``: corners with frame noise 0.10 px and per-pose bias 0.12 px (the STag figures
+    the issue measured), 12 poses x 5 frames, exact intrinsics; ``ideal`` / ``realistic``: the
+    rendered rig on that profile (images, stag-python), 12 poses x 5 frames, with the tolerances
+    its recording declares (none on ``ideal``). Per seed, the refined mount's error, its bounds
+    and its covariance; returned: the count inside both, the means and RMS over seeds, the noise
+    found (median), and each error component over its predicted standard deviation (RMS over seeds,
+    1 where the covariance is right), in the mount's frame.
+    """
+    from armstrong.calibration.tolerances import rig_tolerances
+    from armstrong.sim.eye_in_hand import synthetic_samples
+    from armstrong.transforms import axis_angle_from_rotation
+
+    rows, z = [], []
     for seed in seeds:
-        if rendered:
-            world = EyeInHandWorld(seed, profile=profile)
-            samples = eih.collect_samples(world, 12, frames=5, seed=seed)
-            tolerances = rig_tolerances({"arm": {"backend": "sim", "profile": world.errors.profile}})
-        else:
-            samples = synthetic_samples(12, noise_px=noise, bias_px=bias, detections_per_pose=5, seed=seed)
+        if row == "synthetic":
+            samples = synthetic_samples(12, noise_px=0.10, bias_px=0.12, detections_per_pose=5, seed=seed)
             tolerances = dict.fromkeys(eih.INTRINSICS, 0.0)
+        else:
+            samples = rendered_session(seed, row, cache)
+            tolerances = rig_tolerances({"arm": {"backend": "sim", "profile": row}})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             X, M = eih.refine(samples)
-        b = eih.bounds(samples, X, M, tolerances=tolerances)
+            b = eih.bounds(samples, X, M, tolerances=tolerances)
         r_deg, t_mm = pose_error(X, samples.T_ee_camera_true)
-        inside += r_deg <= b["uncertainty"]["rotation_deg"] and t_mm <= b["uncertainty"]["translation_mm"]
+        bound = b["uncertainty"]
         n = b["noise"].as_dict()
-        rows.append([r_deg, t_mm, b["uncertainty"]["rotation_deg"], b["uncertainty"]["translation_mm"]])
-        rows[-1] += [n["frame_px"], n["bias_px"], b["arm"]["rotation_deg"], b["arm"]["translation_mm"]]
-        rows[-1] += [b["rms"]["rotation_deg"], b["rms"]["translation_mm"]]
-        rows[-1] += [b["noise_rms"]["rotation_deg"], b["noise_rms"]["translation_mm"]]
-    v = np.array(rows)
+        rows.append(
+            [r_deg, t_mm, bound["rotation_deg"], bound["translation_mm"], b["rms"]["rotation_deg"]]
+            + [b["rms"]["translation_mm"], r_deg <= bound["rotation_deg"] and t_mm <= bound["translation_mm"]]
+            + [n["frame_px"], n["bias_px"], b["arm"]["rotation_deg"], b["arm"]["translation_mm"]]
+        )
+        D = np.linalg.inv(X) @ samples.T_ee_camera_true  # the error in the mount's frame, as the covariance's
+        error = np.r_[axis_angle_from_rotation(D[:3, :3]), D[:3, 3]]
+        z.append(error / np.sqrt(np.diag(b["covariance"])[:6]))
+    v = np.array(rows, dtype=float)
     rms = np.sqrt(np.mean(v**2, axis=0))
-    print(f"\n## eye-in-hand 95 % bounds, {kind}, seeds {seeds[0]}..{seeds[-1]}\n")
+    inside = int(v[:, 6].sum())
+    return {
+        "row": row,
+        "seeds": seeds,
+        "inside": inside,
+        "interval": clopper_pearson(inside, len(seeds)),
+        "mean_error": v[:, :2].mean(axis=0),
+        "mean_bound": v[:, 2:4].mean(axis=0),
+        "rms_error": rms[:2],
+        "rms_predicted": rms[4:6],
+        "noise": np.median(v[:, 7:11], axis=0),
+        "z": np.sqrt(np.mean(np.square(z), axis=0)),
+    }
+
+
+def print_coverage(results: list[dict]) -> None:
+    """The coverage table (target: 90-98 % inside both bounds), a Clopper-Pearson 95 % interval beside each count."""
+    print("\n## eye-in-hand 95 % bounds: how often the true T_ee_camera lies inside both (target 90-98 %)\n")
+    for n in sorted({len(r["seeds"]) for r in results}):
+        below, above = chance_outside(n)
+        print(
+            f"With a true coverage of exactly 95 %, {n} seeds give a count outside 90-98 % "
+            f"{100 * (below + above):.0f} % of the time (binomial): under 90 % {100 * below:.1f} %, "
+            f"over 98 % {100 * above:.1f} %."
+        )
+    print("The interval beside each count is its exact (Clopper-Pearson) 95 % one.\n")
     print(
-        "| inside | mean error deg / mm | mean bound deg / mm | RMS error deg / mm | RMS predicted deg / mm "
-        "| noise's share deg / mm | frame noise px | per-pose bias px | arm deg / mm |"
+        "| row | seeds | inside both | 95 % interval | mean error deg / mm | mean bound deg / mm "
+        "| RMS error / RMS predicted, rotation deg | translation mm | error / predicted sd, rx ry rz tx ty tz "
+        "| frame noise, bias px | arm deg / mm |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
-    print(
-        f"| {inside}/{len(seeds)} ({100 * inside / len(seeds):.0f} %) | {v[:, 0].mean():.3f} / {v[:, 1].mean():.2f} "
-        f"| {v[:, 2].mean():.3f} / {v[:, 3].mean():.2f} | {rms[0]:.3f} / {rms[1]:.2f} | {rms[8]:.3f} / {rms[9]:.2f} "
-        f"| {rms[10]:.3f} / {rms[11]:.2f} | {np.median(v[:, 4]):.3f} | {np.median(v[:, 5]):.3f} "
-        f"| {np.median(v[:, 6]):.3f} / {np.median(v[:, 7]):.2f} |",
-        flush=True,
-    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in results:
+        k, seeds = r["inside"], r["seeds"]
+        low, high = r["interval"]
+        print(
+            f"| {r['row']} | {len(seeds)} ({seeds[0]}-{seeds[-1]}) | {k}/{len(seeds)} ({100 * k / len(seeds):.0f} %) "
+            f"| {100 * low:.0f}-{100 * high:.0f} % | {r['mean_error'][0]:.3f} / {r['mean_error'][1]:.2f} "
+            f"| {r['mean_bound'][0]:.3f} / {r['mean_bound'][1]:.2f} "
+            f"| {r['rms_error'][0]:.3f} / {r['rms_predicted'][0]:.3f} "
+            f"| {r['rms_error'][1]:.3f} / {r['rms_predicted'][1]:.3f} "
+            f"| {' '.join(f'{v:.2f}' for v in r['z'])} | {r['noise'][0]:.3f}, {r['noise'][1]:.3f} "
+            f"| {r['noise'][2]:.3f} / {r['noise'][3]:.2f} |",
+            flush=True,
+        )
+
+
+def _load() -> str:
+    with open("/proc/loadavg") as f:
+        return " ".join(f.read().split()[:3])
 
 
 def run_demos(seeds: list[int], profile: str | None = None) -> bool:
@@ -177,21 +272,24 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=12)
     parser.add_argument("--noise", type=float, nargs="+", default=[0.3, 1.0], metavar="PX")
     parser.add_argument("--demo-seeds", type=int, nargs="*", default=[0, 1, 2], metavar="SEED")
-    parser.add_argument("--coverage-seeds", type=int, default=0, help="synthetic sessions for the coverage table")
-    parser.add_argument("--rendered-coverage-seeds", type=int, default=0, help="rendered sessions for it")
-    parser.add_argument("--first-seed", type=int, default=700, help="the coverage tables' first seed")
+    parser.add_argument("--coverage-seeds", type=int, default=0, help="seeds of the coverage table (e.g. 40)")
+    parser.add_argument("--first-seed", type=int, default=800, help="the coverage table's first seed")
+    parser.add_argument("--rows", nargs="+", choices=ROWS, default=list(ROWS), help="the coverage table's rows")
     parser.add_argument(
-        "--profile", choices=("realistic", "ideal"), help="the rendered rig's profile (default $ARMSTRONG_SIM_PROFILE)"
+        "--cache",
+        default=os.path.join(os.path.expanduser("~"), ".cache", "armstrong", "bench_eye_in_hand"),
+        help="where rendered sessions are kept between runs ('' for none)",
+    )
+    parser.add_argument(
+        "--profile", choices=("realistic", "ideal"), help="the demos' profile (default $ARMSTRONG_SIM_PROFILE)"
     )
     args = parser.parse_args()
-    if args.coverage_seeds or args.rendered_coverage_seeds:
-        with open("/proc/loadavg") as f:
-            print("load", " ".join(f.read().split()[:3]))
-        if args.coverage_seeds:
-            coverage(list(range(args.first_seed, args.first_seed + args.coverage_seeds)), rendered=False)
-        if args.rendered_coverage_seeds:
-            seeds = list(range(args.first_seed, args.first_seed + args.rendered_coverage_seeds))
-            coverage(seeds, rendered=True, profile=args.profile)
+    if args.coverage_seeds:
+        started = time.monotonic()
+        print("load", _load())
+        seeds = list(range(args.first_seed, args.first_seed + args.coverage_seeds))
+        print_coverage([coverage_row(row, seeds, cache=args.cache or None) for row in args.rows])
+        print(f"\n{time.monotonic() - started:.0f} s, load {_load()}")
         return
     ok = run(args.trials, args.noise)
     ok &= run_demos(args.demo_seeds, args.profile)

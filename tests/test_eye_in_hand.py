@@ -344,7 +344,7 @@ def test_the_noise_split_recovers_frame_noise_and_bias():
     assert noise.frames == pytest.approx(6)
     # corner_noise_px is one detection's noise as cramer_rao_bound divides it over the frames: the two
     # together give the least-squares covariance at the split noise (notebook 09 uses them so) of the
-    # 12 unknowns; bounds() also frees the detector's shared offset, which only adds (about 1.5x here)
+    # 12 unknowns; bounds() also frees the marker's apparent scale, which only adds (about 1.5x here)
     import dataclasses
 
     at_fit = dataclasses.replace(s, noise_px=eih.corner_noise_px(s, X, M), bias_px=0.0)
@@ -451,10 +451,11 @@ def test_the_bounds_hold_the_intrinsics_tolerance_a_principal_point_off_turns_th
     assert lab["noise_rms"] == pytest.approx(exact["noise_rms"])  # the noise is the same; the tolerances add
 
 
-def test_the_refinement_estimates_a_detector_offset_every_pose_shares():
-    # Rendered STag corners sit 0.01-0.07 px out along their diagonals at every pose (the marker looks
-    # larger, the views closer): bounds of independent per-pose bias held on 27 of 40 rendered seeds.
-    # The refinement now estimates that offset with the mount, and its bounds hold the offset's spread.
+def test_the_refinement_holds_a_detector_offset_every_pose_shares():
+    # A detector's corners may all sit out along their diagonals by a fixed number of pixels (the
+    # marker looks larger, the views closer). The refinement's 13th unknown, the marker's apparent
+    # scale, holds most of such an offset too (the views' sizes differ by under 2x), and its bounds
+    # hold the rest.
     import dataclasses
 
     from armstrong.calibration.noise import corner_directions
@@ -472,3 +473,25 @@ def test_the_refinement_estimates_a_detector_offset_every_pose_shares():
     assert inside >= 3, inside
     # the offset does not move the estimate beyond what the same data without it give
     assert np.sqrt(np.mean(np.square(errors))) < 1.5 * np.sqrt(np.mean(np.square(noise_only))), (errors, noise_only)
+
+
+def test_the_bounds_hold_for_a_marker_printed_larger_than_stated():
+    # Rendered STag corners sit out along their diagonals by more pixels the nearer the view (0.025 px
+    # at 48-60 px from the marker's centre, 0.085 px at 90-112 px, on rendered ideal seeds 700-739):
+    # the marker looks larger by a share, as one printed 0.4 % large does. The 13th unknown was a
+    # constant offset in pixels: this marker's bounds then held on 8 of 12 seeds, its translation
+    # RMS error 1.8x what they predicted. It is the marker's apparent scale now.
+    import dataclasses
+
+    inside, errors, predicted = 0, [], []
+    for seed in range(640, 652):
+        s = synthetic_samples(12, noise_px=0.02, bias_px=0.09, detections_per_pose=5, seed=seed, marker_size_mm=50.2)
+        s = dataclasses.replace(s, marker_size_mm=50.0)  # what its file says
+        X, M = eih.refine(s)
+        b = eih.bounds(s, X, M, tolerances=EXACT)
+        r_deg, t_mm = pose_error(X, s.T_ee_camera_true)
+        inside += r_deg <= b["uncertainty"]["rotation_deg"] and t_mm <= b["uncertainty"]["translation_mm"]
+        errors.append(t_mm)
+        predicted.append(b["rms"]["translation_mm"])
+    ratio = np.sqrt(np.mean(np.square(errors)) / np.mean(np.square(predicted)))
+    assert inside >= 11 and ratio < 1.2, (inside, ratio)

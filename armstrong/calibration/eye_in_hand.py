@@ -28,9 +28,10 @@ noise is *known* (synthetic samples: Gaussian frame noise ``noise_px`` and per-p
 ``bias_px``). :func:`bounds` is what a real session can have: the least-squares covariance at the
 noise the data show (the frame noise from the scatter of each pose's frames; the per-pose bias and
 the flange's pose error fitted to what the fit leaves on their means; averaging ``k`` frames
-divides only the first by ``k``: the bias is the same in every frame of a pose), with the
-detector's offset along each corner's diagonal that every pose shares as a 13th unknown, plus the
-bias the camera's intrinsics cause at the lab's tolerances.
+divides only the first by ``k``: the bias is the same in every frame of a pose), with the marker's
+apparent scale as a 13th unknown (every pose's corners sit out along their diagonals by a share of
+their distance from the marker's centre), plus the bias the camera's intrinsics cause at the lab's
+tolerances.
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ import numpy as np
 from armstrong.calibration.noise import (
     CornerNoise,
     corner_covariances,
-    corner_directions,
     fit_pose_noise,
     frame_noise,
     joint_bounds,
@@ -360,15 +360,22 @@ def refine(samples: Any, T_ee_camera_init: np.ndarray | None = None) -> tuple[np
     if best is None:
         raise ArmstrongError("no solver gave a starting mount to refine: are the samples finite?")
     X, M = best[1], best[2]
-    # The weighted fit: each pose's mean corners, whitened by the noise this fit shows, and the offset
-    # along each corner's diagonal that a detector's corners share at every pose (rendered STag frames:
-    # +0.01 to +0.07 px, the marker looks larger and every view closer) estimated with the mount.
+    # The weighted fit: each pose's mean corners, whitened by the noise this fit shows, and the marker's
+    # apparent scale estimated with the mount (rendered STag corners sit out along their diagonals by
+    # 0.5-0.9e-3 of their distance from the centre, more in px the nearer the view: docs/simulator.md).
     W = _pose_whiteners(samples, X, M, _noise_model(samples, X, M))
     means = _pose_means(samples)
-    D = corner_directions(means[:, 0]).reshape(-1, 8)
+    D = _scale_directions(means[:, 0])
     args = (X, M, samples, means, W, D)
     fit = least_squares(_whitened, np.zeros(13), args=args, method="lm", x_scale="jac")
     return _perturb(X, fit.x[:6]), _perturb(M, fit.x[6:12])
+
+
+def _scale_directions(corners: np.ndarray) -> np.ndarray:
+    """(n, 8): how each pose's corners move (px) when the marker looks larger by a fraction: their offsets
+    from its centre in the image (along each corner's diagonal, as far as it is from the centre)."""
+    c = np.asarray(corners, dtype=float).reshape(-1, 4, 2)
+    return (c - c.mean(axis=1, keepdims=True)).reshape(-1, 8)
 
 
 def _pose_means(samples: Any) -> np.ndarray:
@@ -422,8 +429,8 @@ def _whitened(
     W: np.ndarray,
     directions: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Whitened residuals of the pose means; with ``directions`` (n, 8), ``params[12]`` moves every
-    predicted corner along its diagonal (px): the offset a detector's corners share at every pose."""
+    """Whitened residuals of the pose means; with ``directions`` (n, 8: :func:`_scale_directions`),
+    ``params[12]`` scales every pose's predicted marker about its centre: its apparent scale (fraction)."""
     r = _residuals(params[:12], X0, M0, samples, means).reshape(-1, 8)
     if directions is not None:
         r = r + params[12] * directions
@@ -437,19 +444,23 @@ def _mean_marker(samples: Any, X: np.ndarray) -> np.ndarray:
 
 
 def _noise_model(samples: Any, X: np.ndarray, M: np.ndarray) -> _PoseNoise:
-    """The noise most likely given this fit's residuals on the pose means (its 12 unknowns discounted).
+    """The noise most likely given this fit's residuals on the pose means (its 13 unknowns discounted).
 
-    Frame noise from each pose's frames about their mean (divided by the frames); per-pose bias
-    along and across each corner's diagonal (never divided: every frame of a pose shares it); the
-    arm's pose error, a rotation and a translation of the flange (isotropic), which moves a pose's
-    corners together (:func:`~armstrong.calibration.noise.fit_pose_noise`).
+    The residuals are the weighted fit's: the marker's apparent scale (:func:`refine`'s 13th unknown)
+    that best fits them is taken out first, as the fit takes it. Frame noise from each pose's frames
+    about their mean (divided by the frames); per-pose bias along and across each corner's diagonal
+    (never divided: every frame of a pose shares it); the arm's pose error, a rotation and a translation
+    of the flange (isotropic), which moves a pose's corners together
+    (:func:`~armstrong.calibration.noise.fit_pose_noise`).
     """
     means = _pose_means(samples)
-    r = _residuals(np.zeros(12), X, M, samples, means).reshape(-1, 8)
+    r = _residuals(np.zeros(12), X, M, samples, means).ravel()
+    D = _scale_directions(means[:, 0]).ravel()
+    r = (r - D * (D @ r) / (D @ D)).reshape(-1, 8)
     frame_var, counts = frame_noise(samples.corners_px)
     frame_share = np.nan_to_num(frame_var, nan=0.0)[None, :] / counts[:, None]
     P = _arm_jacobians(samples, X, M)
-    variance, (arm_rad, arm_mm) = fit_pose_noise(-r, means[:, 0], frame_share, [P[..., :3], P[..., 3:]], 12)
+    variance, (arm_rad, arm_mm) = fit_pose_noise(-r, means[:, 0], frame_share, [P[..., :3], P[..., 3:]], 13)
     bias = np.sqrt(np.maximum(np.mean(variance - frame_share, axis=0), 0.0))
     split = CornerNoise(
         frame_px=(float(np.sqrt(frame_var[0])), float(np.sqrt(frame_var[1]))),
@@ -480,7 +491,7 @@ def corner_noise_px(samples: Any, T_ee_camera: np.ndarray, T_base_marker: np.nda
 
 
 def _jacobian(samples: Any, X: np.ndarray, M: np.ndarray, W: np.ndarray, offset: bool = False) -> np.ndarray:
-    """d(whitened pose-mean residuals) / d(12 unknowns, and the shared offset with ``offset``) at ``X``, ``M``."""
+    """d(whitened pose-mean residuals) / d(12 unknowns, and the marker's apparent scale with ``offset``) at X, M."""
     zero = np.zeros((len(samples.T_base_ee), 1, 4, 2))
     J = []
     for j in range(12):
@@ -488,7 +499,7 @@ def _jacobian(samples: Any, X: np.ndarray, M: np.ndarray, W: np.ndarray, offset:
         step[j] = 1e-6
         J.append((_whitened(step, X, M, samples, zero, W) - _whitened(-step, X, M, samples, zero, W)) / 2e-6)
     if offset:
-        D = corner_directions(_project_all(X, M, samples)).reshape(len(W), 8)
+        D = _scale_directions(_project_all(X, M, samples))
         J.append(np.einsum("nij,nj->ni", W, D).ravel())
     return np.column_stack(J)
 
@@ -552,7 +563,7 @@ def bounds(
     -------
     dict
         ``covariance`` (13x13: ``T_ee_camera``'s rotation vector rad and translation
-        mm, then ``T_base_marker``'s, then the detector's offset along the diagonals, px), ``rms``
+        mm, then ``T_base_marker``'s, then the marker's apparent scale, a fraction), ``rms``
         (``rotation_deg``, ``translation_mm``: its square roots of the traces), ``uncertainty``
         (bounds on the length of each error that hold together on 95 %: the joint_bounds of the
         covariance), ``frame_noise_rms`` (the same RMS for the frame noise alone, as if the poses
@@ -573,7 +584,7 @@ def bounds(
     X, M = T_ee_camera, T_base_marker
     noise = _noise_model(samples, X, M)
     W = _pose_whiteners(samples, X, M, noise)
-    J = _jacobian(samples, X, M, W, offset=True)  # :func:`refine` estimates the detector's shared offset too
+    J = _jacobian(samples, X, M, W, offset=True)  # :func:`refine` estimates the marker's apparent scale too
     least_squares = np.linalg.inv(J.T @ J)
     tolerance = np.array([(LAB_TOLERANCES | (tolerances or {}))[name] for name in INTRINSICS])
     # d(predicted corners) / d(focal fraction, ppx, ppy): (u - ppx, v - ppy), (1, 0), (0, 1)
