@@ -96,6 +96,10 @@ _ROBOT_WORLD = {
 MAX_MOUNT_OFFSET_MM = 100.0
 #: What the bounds take as known to the lab's tolerances: the camera's focal length and principal point.
 INTRINSICS = ("focal", "ppx", "ppy")
+#: The marker's apparent scale (the refinement's 13th unknown) is held to this (1 sigma, a fraction): a
+#: marker printed to the lab's tolerance; the rendered STag's is 0.05 %. Free, arm error on real views
+#: can push it anywhere: 6 % on ViSP's recording, 18.6 mm off ViSP's mount.
+SCALE_PRIOR = LAB_TOLERANCES["tag_scale"]
 #: Every method, in the order tables list them.
 METHODS = ("three_pose", "least_squares", *OPENCV_METHODS, *_ROBOT_WORLD, "refined")
 
@@ -367,7 +371,9 @@ def refine(samples: Any, T_ee_camera_init: np.ndarray | None = None) -> tuple[np
     means = _pose_means(samples)
     D = _scale_directions(means[:, 0])
     args = (X, M, samples, means, W, D)
-    fit = least_squares(_whitened, np.zeros(13), args=args, method="lm", x_scale="jac")
+    fit = least_squares(
+        lambda p: np.r_[_whitened(p, *args), p[12] / SCALE_PRIOR], np.zeros(13), method="lm", x_scale="jac"
+    )
     return _perturb(X, fit.x[:6]), _perturb(M, fit.x[6:12])
 
 
@@ -498,10 +504,13 @@ def _jacobian(samples: Any, X: np.ndarray, M: np.ndarray, W: np.ndarray, offset:
         step = np.zeros(12)
         step[j] = 1e-6
         J.append((_whitened(step, X, M, samples, zero, W) - _whitened(-step, X, M, samples, zero, W)) / 2e-6)
-    if offset:
-        D = _scale_directions(_project_all(X, M, samples))
-        J.append(np.einsum("nij,nj->ni", W, D).ravel())
-    return np.column_stack(J)
+    if not offset:
+        return np.column_stack(J)
+    D = _scale_directions(_project_all(X, M, samples))
+    J.append(np.einsum("nij,nj->ni", W, D).ravel())
+    prior = np.zeros((1, 13))
+    prior[0, 12] = 1.0 / SCALE_PRIOR  # :data:`SCALE_PRIOR`'s row, as the fit has it
+    return np.vstack([np.column_stack(J), prior])
 
 
 def _rms(covariance: np.ndarray) -> dict[str, float]:
@@ -591,6 +600,7 @@ def bounds(
     uv = _project_all(X, M, samples).reshape(len(W), 4, 2) - [samples.intrinsics.ppx, samples.intrinsics.ppy]
     J_n = np.stack([uv, np.broadcast_to([1.0, 0.0], uv.shape), np.broadcast_to([0.0, 1.0], uv.shape)], -1)
     J_n = np.einsum("nij,njk->nik", W, J_n.reshape(len(W), 8, 3)).reshape(-1, 3)
+    J_n = np.vstack([J_n, np.zeros((1, 3))])  # the scale prior's row does not depend on the intrinsics
     sensitivity = -least_squares @ J.T @ J_n
     covariance = least_squares + sensitivity @ np.diag(tolerance**2) @ sensitivity.T
     split = noise.split
