@@ -478,14 +478,15 @@ def test_the_refinement_holds_a_detector_offset_every_pose_shares():
 def test_the_bounds_hold_for_a_marker_printed_larger_than_stated():
     # Rendered STag corners sit out along their diagonals by more pixels the nearer the view (0.025 px
     # at 48-60 px from the marker's centre, 0.085 px at 90-112 px, on rendered ideal seeds 700-739):
-    # the marker looks larger by a share, as one printed 0.4 % large does. The 13th unknown was a
-    # constant offset in pixels: this marker's bounds then held on 8 of 12 seeds, its translation
-    # RMS error 1.8x what they predicted. It is the marker's apparent scale now.
+    # the marker looks larger by a share, as one printed 0.2 % large does (inside the lab's 0.3 %,
+    # eih.SCALE_PRIOR). The 13th unknown was a constant offset in pixels: this marker's bounds then
+    # held on 10 of 12 seeds, its translation RMS error 1.3x what they predicted. It is the marker's
+    # apparent scale now.
     import dataclasses
 
     inside, errors, predicted = 0, [], []
     for seed in range(640, 652):
-        s = synthetic_samples(12, noise_px=0.02, bias_px=0.09, detections_per_pose=5, seed=seed, marker_size_mm=50.2)
+        s = synthetic_samples(12, noise_px=0.02, bias_px=0.09, detections_per_pose=5, seed=seed, marker_size_mm=50.1)
         s = dataclasses.replace(s, marker_size_mm=50.0)  # what its file says
         X, M = eih.refine(s)
         b = eih.bounds(s, X, M, tolerances=EXACT)
