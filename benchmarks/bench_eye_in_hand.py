@@ -241,11 +241,6 @@ def print_coverage(results: list[dict]) -> None:
         )
 
 
-def _load() -> str:
-    with open("/proc/loadavg") as f:
-        return " ".join(f.read().split()[:3])
-
-
 def run_demos(seeds: list[int], profile: str | None = None) -> bool:
     from armstrong.jobs.demo_eye_in_hand import run_eye_in_hand_demo
 
@@ -286,10 +281,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.coverage_seeds:
         started = time.monotonic()
-        print("load", _load())
+        print("load", *(f"{v:.2f}" for v in os.getloadavg()))
         seeds = list(range(args.first_seed, args.first_seed + args.coverage_seeds))
         print_coverage([coverage_row(row, seeds, cache=args.cache or None) for row in args.rows])
-        print(f"\n{time.monotonic() - started:.0f} s, load {_load()}")
+        print(f"\n{time.monotonic() - started:.0f} s, load", *(f"{v:.2f}" for v in os.getloadavg()))
         return
     ok = run(args.trials, args.noise)
     ok &= run_demos(args.demo_seeds, args.profile)
