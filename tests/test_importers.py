@@ -186,8 +186,8 @@ def test_arm_pose_errors_are_named_and_the_pose_space_fit_with_the_jackknife_bou
     from armstrong.calibration.importers import virtual_samples
 
     data = read_visp(folder)
-    assert not data.detector_offset
-    refined = eih.refine(virtual_samples(data), shared_offset=False)[0]
+    assert not data.apparent_scale
+    refined = eih.refine(virtual_samples(data), apparent_scale=False)[0]
     assert np.array_equal(report["estimates"]["refined"], refined)
 
 
@@ -236,7 +236,7 @@ def test_a_visp_eye_to_hand_folder_finds_the_tag_whatever_its_id_and_solves_rMc(
         write_pose_vector(folder / f"franka_pose_rPe_{n}.yaml", T_base_camera @ T_camera_tag @ invert(T_ee_tag))
     data = read_visp(folder)
     assert data.configuration == "eye_to_hand" and len(data.T_base_ee) == 8
-    assert data.detector_offset  # the tag's own corners, found from its edges
+    assert data.apparent_scale  # the tag's own corners, found from its edges
     report = calibrate_recording(folder, format="visp", eye_in_hand=False)
     rotation_deg, translation_mm = pose_error(np.array(report["T_base_camera"]), T_base_camera)
     assert rotation_deg < 0.5 and translation_mm < 3.0, (rotation_deg, translation_mm)

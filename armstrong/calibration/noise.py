@@ -343,5 +343,14 @@ def fit_pose_noise(
 
     # start: the residuals' own spread at the corners, a small share of it in each pose term
     start = np.log(np.r_[np.full(2, max(np.mean(r**2), MIN_SIGMA_PX**2)), np.full(len(lowrank), 1e-4)])
-    theta = minimize(nll, start, method="Nelder-Mead", options={"xatol": 1e-3, "fatol": 1e-6, "maxiter": 2000}).x
+    # Nelder-Mead can stall on a ridge short of the optimum (its simplex collapses): restarting from
+    # where it stopped, with a fresh simplex, until a restart gains nothing, reaches it.
+    options = {"xatol": 1e-3, "fatol": 1e-6, "maxiter": 2000}
+    best = minimize(nll, start, method="Nelder-Mead", options=options)
+    for _ in range(5):
+        again = minimize(nll, best.x, method="Nelder-Mead", options=options)
+        if not again.fun < best.fun - 1e-6:
+            break
+        best = again
+    theta = best.x
     return variance(theta), np.sqrt(np.exp(theta[2:]))

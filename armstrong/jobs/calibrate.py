@@ -383,7 +383,7 @@ def _hand_eye(data: Any, *, facts: dict[str, Any]) -> dict[str, Any]:
     from armstrong.transforms import make_transform, pose_error
 
     samples = virtual_samples(data)
-    X_refined, M_refined = eih.refine(samples, shared_offset=data.detector_offset)
+    X_refined, M_refined = eih.refine(samples, apparent_scale=data.apparent_scale)
     estimates = {name: eih.solve(samples, name) for name in eih.METHODS if name != "refined"}
     estimates["refined"] = X_refined
     samples.noise_px = eih.corner_noise_px(samples, X_refined, M_refined)
@@ -397,7 +397,7 @@ def _hand_eye(data: Any, *, facts: dict[str, Any]) -> dict[str, Any]:
     X, M = (X_ls, M_ls) if arm_noise else (X_refined, M_refined)
     pairs = list(zip(samples.T_base_ee, samples.T_camera_marker, strict=True))
     per_view = [pose_error(E @ X @ C, M) for E, C in pairs]
-    bound = _jackknife_95(samples, method, X, data.detector_offset)
+    bound = _jackknife_95(samples, method, X, data.apparent_scale)
     verdict = []
     if arm_noise:
         r = np.sqrt(np.mean([p[0] ** 2 for p in per_view]))
@@ -467,7 +467,7 @@ def _corner_residual(data: Any, X: np.ndarray, M_centred: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.concatenate(squares))))
 
 
-def _jackknife_95(samples: Any, method: str, X_full: np.ndarray, offset: bool) -> dict[str, float]:
+def _jackknife_95(samples: Any, method: str, X_full: np.ndarray, apparent_scale: bool) -> dict[str, float]:
     """95 % bounds of ``X``'s error from leave-one-view-out refits (each view's bias counts once)."""
     from scipy import stats
 
@@ -490,7 +490,9 @@ def _jackknife_95(samples: Any, method: str, X_full: np.ndarray, offset: bool) -
             samples.noise_px,
         )
         X_k = (
-            _least_squares(part)[0] if method == "least_squares" else eih.refine(part, X_full, shared_offset=offset)[0]
+            _least_squares(part)[0]
+            if method == "least_squares"
+            else eih.refine(part, X_full, apparent_scale=apparent_scale)[0]
         )
         deltas.append(
             np.r_[np.rad2deg(axis_angle_from_rotation(X_full[:3, :3].T @ X_k[:3, :3])), X_k[:3, 3] - X_full[:3, 3]]

@@ -345,5 +345,5 @@ def _read_tag_views(folder, numbers, images, poses, intrinsics, target) -> Impor
         marker_corners_mm(size),
         seen,
         source=f"ViSP eye-to-hand {folder}",
-        detector_offset=True,  # the virtual square is the tag itself: its detected corners share the offset
+        apparent_scale=True,  # the virtual square is the tag itself: its corners found from its edges
     )
