@@ -119,17 +119,18 @@ def _cpu_s(who: int | None = None) -> float:
     return _cpu_s(resource.RUSAGE_SELF) + _cpu_s(resource.RUSAGE_CHILDREN)
 
 
-#: The grader's steps timed on their own (CPU of the thread that runs them: the batch's main thread).
+#: The grader process's own steps, timed on their own (CPU of the thread that runs them: the
+#: batch's main thread). Each submission's grading, feedback and fingerprint happen in the
+#: grading processes (armstrong/grading/slots.py), counted with the workers.
 PHASES = {
-    "save_result": "feedback.md + results.json",
     "write_grades_csv": "grades.csv rewrites",
-    "flag_copies": "similarity (copydetect, similarity.html)",
+    "flag_copies": "similarity at the end (compare, similarity.html)",
 }
 
 
 def bench_armstrong(paths: list[Path], out: Path, jobs: int, isolation: str) -> tuple[float, float, dict, dict]:
-    """Wall seconds, CPU seconds (grader, bubblewrap, zygotes and workers), the rows, and CPU seconds by part."""
-    from armstrong.grading import grade
+    """Wall seconds, CPU seconds (grader, grading processes, bubblewrap, zygotes and workers), the rows, CPU by part."""
+    from armstrong.grading import grade, similarity
 
     parts = dict.fromkeys(PHASES, 0.0)
     real = {name: getattr(grade, name) for name in PHASES}
@@ -156,24 +157,35 @@ def bench_armstrong(paths: list[Path], out: Path, jobs: int, isolation: str) -> 
     _reap()
     parts["grader"] = _cpu_s(resource.RUSAGE_SELF) - own
     parts["children"] = _cpu_s(resource.RUSAGE_CHILDREN) - children
-    # prepare() runs in the preparing processes; timed again here, apart, on (up to) 100 of the same students
-    sample = [p.name for p in paths[:100]]
+    # Timed again here, apart, on (up to) 50 of the same students: what the grading processes spend
+    # preparing each student's cases, and fingerprinting each file for copy detection.
+    sample = paths[:50]
     started = time.process_time()
-    for student in sample:
-        grade.prepare(student)
+    for path in sample:
+        grade.prepare(path.name)
     parts["prepare"] = (time.process_time() - started) * len(paths) / len(sample)
+    boilerplate = grade._boilerplate() or ()
+    similarity.fingerprint.cache_clear()
+    started = time.process_time()
+    for path in sample:
+        similarity.fingerprint((path / "utils.py").read_text(), boilerplate)
+    parts["fingerprint"] = (time.process_time() - started) * len(paths) / len(sample)
     return seconds, parts["grader"] + parts["children"], rows, parts
 
 
 def _notebook_tests() -> dict[str, str]:
-    """Exercise -> a graded test cell calling it on each of its public cases (the public data's)."""
+    """Exercise -> a graded test cell calling it on each of its public cases (the public data's).
+
+    A case made on one rig (Practice 2's mount, and what calls it) names its rig's mount; the
+    helpers check it only on a student of that rig, as ``armstrong grade`` does.
+    """
     from armstrong.grading.cases import public_data
 
     tests = {}
     for exercise in public_data()["exercises"]:
         lines = [
             f"_check({exercise['name']!r}, {json.dumps(case['args'])}, {json.dumps(case['expected'])}, "
-            f"{list(exercise['keys'])!r})"
+            f"{list(exercise['keys'])!r}, {case.get('mount', '')!r})"
             for case in exercise["cases"]
         ]
         tests[exercise["name"]] = "\n".join(lines)
@@ -181,10 +193,15 @@ def _notebook_tests() -> dict[str, str]:
 
 
 #: Turns the public data's arguments into what the functions take (as the grader's worker
-#: does), and checks an answer.
+#: does), and checks an answer. ``RIG`` is the student's rig's mount: this cell is not one of
+#: nbgrader's locked cells, so each student's notebook keeps its own (autograde puts the
+#: source's version back only in the graded and locked cells).
 NOTEBOOK_HELPERS = """import numpy as np
 from armstrong.grading.harness import decode_input as _arg
-def _check(name, args, expected, keys):
+RIG = {rig!r}
+def _check(name, args, expected, keys, mount=""):
+    if mount and mount != RIG:
+        return  # a case of another rig's mount
     got = globals()[name](*[_arg(a) for a in args])
     if keys:
         got = [got[k] for k in keys]
@@ -209,10 +226,12 @@ def _cell(kind: str, source: str, grade_id: str | None = None, points: int = 0) 
     return cell
 
 
-def _notebook(utils_source: str) -> dict:
-    """The assignment as one notebook: the student's code cell, then a graded test cell each."""
+def _notebook(utils_source: str, student: str = "0") -> dict:
+    """The assignment as one notebook for ``student``: their code cell, then a graded test cell each."""
+    from armstrong.grading.hidden import student_mount
+
     cells = [_cell("code", utils_source, "answers")]
-    cells.append(_cell("code", NOTEBOOK_HELPERS))
+    cells.append(_cell("code", NOTEBOOK_HELPERS.format(rig=student_mount(student))))
     cells += [_cell("code", test, f"test_{name}", 1) for name, test in _notebook_tests().items()]
     kernel = {"name": "python3", "display_name": "Python 3", "language": "python"}
     return {"cells": cells, "metadata": {"kernelspec": kernel}, "nbformat": 4, "nbformat_minor": 5}
@@ -238,7 +257,7 @@ def bench_nbgrader(python: str, paths: list[Path], work: Path) -> tuple[float, f
     for path in paths:
         folder = course / "submitted" / path.name / "ps1"
         folder.mkdir(parents=True)
-        (folder / "ps1.ipynb").write_text(json.dumps(_notebook((path / "utils.py").read_text())))
+        (folder / "ps1.ipynb").write_text(json.dumps(_notebook((path / "utils.py").read_text(), path.name)))
         subprocess.run([*run, "db", "student", "add", path.name], **quiet)
     cpu, started = _cpu_s(), time.perf_counter()
     done = subprocess.run([*run, "autograde", "ps1", "--force"], cwd=course, env=env, capture_output=True, text=True)
@@ -311,17 +330,18 @@ def main() -> None:
                 f"from {first['count']} to {last['count']} submissions: wall time per submission x{growth:.2f}, "
                 f"CPU per submission x{cpu_growth:.2f} (1.00 = linear growth)"
             )
-        print(f"\nCPU ms per submission by part{'':>22}" + "".join(f"{b['count']:>7}" for b in batches))
+        print(f"\nCPU ms per submission by part{'':>33}" + "".join(f"{b['count']:>7}" for b in batches))
         shown = {
-            "grader": "grader process (all its threads)",
+            "grader": "grader process",
             **PHASES,
-            "children": "preparing processes, zygotes, workers",
+            "children": "grading processes, zygotes, workers",
             "prepare": "hidden cases' preparation (timed apart)",
+            "fingerprint": "copy-detection fingerprint (timed apart)",
         }
         for key, label in shown.items():
-            inside = "  of which " if key in [*PHASES, "prepare"] else ""
+            inside = "  of which " if key in [*PHASES, "prepare", "fingerprint"] else ""
             cells = "".join(f"{1000 * b['parts'][key] / b['count']:>7.1f}" for b in batches)
-            print(f"{inside + label:<51}{cells}")
+            print(f"{inside + label:<62}{cells}")
         last = batches[-1]
         rows, kinds = last["rows"], last["kinds"]
         print(f"\n{'kind':<8} {'subs':>5} {'mean':>6} {'min':>6} {'max':>6} {'s each':>7} {'s max':>6}")

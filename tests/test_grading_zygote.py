@@ -64,18 +64,18 @@ def test_the_zygotes_end_with_the_runtime():
     assert process.poll() is not None
 
 
-def test_students_prepared_in_processes_grade_as_in_threads(tmp_path, monkeypatch):
-    """A batch of at least PREPARE_IN_PROCESSES computes the expected values in a process pool."""
+def test_students_graded_in_processes_grade_as_in_threads(tmp_path, monkeypatch):
+    """A batch of at least IN_PROCESSES_FROM is graded in processes of their own (one per slot), alike."""
     from armstrong.exercises import reference_for_rig
     from armstrong.grading import grade
 
-    for index in range(grade.PREPARE_IN_PROCESSES):
+    for index in range(grade.IN_PROCESSES_FROM):
         reference = reference_for_rig(f"s{index}")  # the reference as student s<index> writes it (their mount)
         wrong = reference + "\ndef get_robot_base_to_camera(A, B, C):\n    return C @ B @ A\n"
         (tmp_path / "subs" / f"s{index}").mkdir(parents=True)
         (tmp_path / "subs" / f"s{index}" / "utils.py").write_text(wrong if index % 2 else reference)
     pooled = grade.grade_submissions([tmp_path / "subs"], tmp_path / "pooled", progress=False)
-    monkeypatch.setattr(grade, "PREPARE_IN_PROCESSES", 10**6)
+    monkeypatch.setattr(grade, "IN_PROCESSES_FROM", 10**6)
     threaded = grade.grade_submissions([tmp_path / "subs"], tmp_path / "threaded", progress=False)
     assert {s: r["score"] for s, r in pooled.items()} == {s: r["score"] for s, r in threaded.items()}
     assert {r["score"] for r in pooled.values()} == {100, pooled["s1"]["score"]} and pooled["s1"]["score"] < 100

@@ -24,25 +24,24 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
-import io
-import json
 import os
 import queue
 import sys
 import time
 import traceback
-from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, ThreadPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from armstrong.errors import ArmstrongError
+from armstrong.grading import slots
 from armstrong.grading.cases import Test
 from armstrong.grading.channel import safe_text
 from armstrong.grading.check import plural
+from armstrong.grading.gradebook import previous, save_result, write_grades_csv
 from armstrong.grading.hidden import all_tests, expected_values, fixed_tests, in_order, random_tests
 from armstrong.grading.runner import SubmissionResult, grade_source, grader_failure, source_sha256
 from armstrong.grading.sandbox import (
@@ -53,7 +52,7 @@ from armstrong.grading.sandbox import (
     hidden_folders,
 )
 from armstrong.grading.source import read_submission
-from armstrong.grading.students import same_student, spreadsheet_cell, storage_names, student_id
+from armstrong.grading.students import same_student, storage_names, student_id
 
 
 @dataclass(frozen=True)
@@ -170,67 +169,18 @@ def submission_folders(submissions: list[Submission]) -> list[Path]:
     return sorted(f for f in folders if f != Path(f.anchor) and not any(k == f or k.is_relative_to(f) for k in keep))
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _previous(out_dir: Path, submission: Submission, sha: str, isolation: str) -> dict[str, Any] | None:
-    """The results.json of an earlier run that graded this very file in the same isolation, if any.
-
-    A row the grader failed on is never kept: the next run regrades it.
-    """
-    try:
-        data = json.loads((out_dir / submission.folder / "results.json").read_text(encoding="utf-8"))
-        extra = data.get("extra_data", {})
-        same = [extra.get("source_sha256"), extra.get("isolation"), extra.get("student")]
-    except (OSError, ValueError, AttributeError):
-        return None
-    if same != [sha, isolation, submission.student] or extra.get("grader_error"):
-        return None
-    return data
-
-
-def write_grades_csv(
-    out_dir: Path, rows: dict[str, dict[str, Any]], test_names: list[str], similarity: dict[str, str] | None = None
-) -> Path:
-    """Write ``grades.csv`` (atomically) from ``student -> results.json`` data.
-
-    ``similarity`` (student -> :meth:`~armstrong.grading.similarity.Match.cell`) fills the
-    last column once the batch is compared; empty until then.
-    """
-    similarity = similarity or {}
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["student", "score", "max_score", *test_names, "isolation", "grader_error", "similarity"])
-    for student in sorted(rows):
-        data = rows[student]
-        scores = {t["name"]: t["score"] for t in data["tests"]}
-        max_score = round(sum(t["max_score"] for t in data["tests"]), 2)
-        per_test = [f"{scores.get(n, 0):g}" for n in test_names]
-        isolation = data.get("extra_data", {}).get("isolation", "")
-        failed = data.get("extra_data", {}).get("grader_error", "")
-        cells = [student, f"{data['score']:g}", f"{max_score:g}", *per_test, isolation, failed]
-        cells.append(similarity.get(student, ""))
-        writer.writerow([spreadsheet_cell(cell) for cell in cells])  # no cell runs as a formula
-    path = out_dir / "grades.csv"
-    _write_atomic(path, buffer.getvalue())
-    return path
-
-
 #: Seconds between rewrites of grades.csv while a batch runs (it is written at the end too).
 GRADES_CSV_EVERY_S = 2.0
-#: Batches of at least this many submissions compute each student's expected values in
-#: processes of their own (see :func:`grade_submissions`).
-PREPARE_IN_PROCESSES = 8
+#: Batches of at least this many submissions are graded in processes of their own, one per
+#: slot (:mod:`armstrong.grading.slots`); smaller ones in the grader's threads.
+IN_PROCESSES_FROM = 8
 
 
 def prepare(student: str) -> tuple[list[Test], dict[str, Any]]:
     """A student's own tests (the random cases seeded from the id), the reference's answers, each call's line made.
 
     What every student shares (:func:`~armstrong.grading.hidden.fixed_tests`) is not here:
-    a preparing process sends back only what it made for this student.
+    :func:`student_tests` adds it.
 
     Examples
     --------
@@ -241,20 +191,13 @@ def prepare(student: str) -> tuple[list[Test], dict[str, Any]]:
     tests = random_tests(student)
     for test in tests:
         for case in test.cases:
-            case.wire  # noqa: B018  (made here, in the preparing process)
+            case.wire  # noqa: B018  (made now, with the rest of the preparation)
     return tests, expected_values(tests)
 
 
-def student_tests(student: str, preparer: Executor | None = None) -> tuple[list[Test], dict[str, Any]]:
-    """All of a student's tests and their expected values: :func:`prepare` (in ``preparer``, a
-    process pool, if given) and the tests every student shares."""
-    own = None
-    if preparer is not None:
-        try:
-            own = preparer.submit(prepare, student).result()
-        except BrokenProcessPool:  # a process of the pool died (killed from outside): here, then
-            pass
-    tests, expected = own or prepare(student)
+def student_tests(student: str) -> tuple[list[Test], dict[str, Any]]:
+    """All of a student's tests and their expected values: :func:`prepare` and the tests every student shares."""
+    tests, expected = prepare(student)
     fixed = fixed_tests(student)
     return in_order(fixed + tests), expected_values(fixed) | expected
 
@@ -268,18 +211,21 @@ def grade_one(
     hide: list[Path] = (),
     isolation: str = "bwrap",
     audit_hook: bool = True,
-    preparer: Executor | None = None,
+    read: tuple[str, str] | None = None,
 ) -> SubmissionResult:
     """Grade one submission with all tests (public, edge, random seeded from the id).
 
     ``hide`` (the gradebook, the submissions' folders) is kept from the worker, with the
     reference and the tests; ``isolation`` is one of
     :data:`~armstrong.grading.sandbox.ISOLATIONS`. A file that cannot be read safely
-    (:func:`read_submission`) scores 0 with the reason. ``preparer`` (a process pool)
-    runs :func:`prepare`, else it runs here.
+    (:func:`read_submission`) scores 0 with the reason; ``read`` is what
+    :func:`read_submission` gave already, if it ran.
     """
-    tests, expected = student_tests(submission.student, preparer)
-    source, problem = ("", submission.problem) if submission.problem else read_submission(submission.path)
+    tests, expected = student_tests(submission.student)
+    if submission.problem:
+        source, problem = "", submission.problem
+    else:
+        source, problem = read or read_submission(submission.path)
     return grade_source(
         source,
         submission.student,
@@ -296,30 +242,123 @@ def grade_one(
     )
 
 
-def _process_pool(jobs: int) -> ProcessPoolExecutor | None:
-    """Processes for :func:`prepare`, forked now, before the grader starts its threads (and
-    sharing its imports); None where there can be none (no POSIX semaphores, no ``fork``)."""
-    import multiprocessing
+@dataclass(frozen=True)
+class Batch:
+    """What every submission of a batch is graded with (:func:`grade_and_save`'s arguments but the submission)."""
 
-    try:
-        pool = ProcessPoolExecutor(max_workers=max(jobs, 1), mp_context=multiprocessing.get_context("fork"))
-        pool.submit(int).result()  # forks every process of the pool (Python forks them all at once)
-        return pool
-    except (OSError, ValueError, BrokenProcessPool):
-        return None
+    out: Path
+    limits: Limits
+    hide: list[Path]
+    isolation: str
+    audit_hook: bool
+    #: The tests' names and points, for a row the grader failed on.
+    skeleton: list[Test]
+    #: The stub's fingerprints (:func:`~armstrong.grading.similarity.boilerplate_of`), or None:
+    #: then copy detection fingerprints the files at the end.
+    boilerplate: tuple[int, ...] | None
 
 
-def save_result(out_dir: Path, result: SubmissionResult, folder: str = "") -> dict[str, Any]:
-    """Write feedback.md, then results.json (its presence marks the student done), in ``folder``.
+def grade_and_save(
+    submission: Submission, read: tuple[str, str], batch: Batch, runtime: Runtime, slot: int
+) -> tuple[dict[str, Any], Any]:
+    """Grade one submission, write its feedback.md and results.json; its row and its fingerprint.
 
-    ``folder`` defaults to the student's id (see :class:`Submission`).
+    Any grader-side exception becomes the row (:func:`~armstrong.grading.runner.grader_failure`):
+    the batch goes on. The fingerprint (:func:`~armstrong.grading.similarity.fingerprint`, or
+    None) is made here so that a batch's files are lexed in its grading processes, not at its end.
     """
-    folder = out_dir / (folder or result.student)
-    folder.mkdir(parents=True, exist_ok=True)
-    _write_atomic(folder / "feedback.md", result.feedback_markdown())
-    data = result.to_gradescope()
-    _write_atomic(folder / "results.json", json.dumps(data, indent=1))
-    return data
+    try:
+        result = grade_one(
+            submission,
+            runtime=runtime,
+            limits=batch.limits,
+            slot=slot,
+            hide=batch.hide,
+            isolation=batch.isolation,
+            audit_hook=batch.audit_hook,
+            read=read,
+        )
+    except Exception as exc:  # the grader's own failure: this submission's row, and the batch goes on
+        result = _failed(submission, exc, batch)
+    try:
+        data = save_result(batch.out, result, submission.folder)
+    except Exception as exc:  # e.g. feedback that cannot be written: the row says so
+        data = save_result(batch.out, _failed(submission, exc, batch), submission.folder)
+    found = None
+    if batch.boilerplate is not None and read[0]:
+        try:
+            from armstrong.grading.similarity import fingerprint
+
+            found = fingerprint(read[0], batch.boilerplate)
+        except Exception:  # advisory: the comparison at the end tries again, and says why it cannot
+            pass
+    return data, found
+
+
+def _failed(submission: Submission, exc: Exception, batch: Batch) -> SubmissionResult:
+    from tqdm import tqdm
+
+    tqdm.write(f"the grader failed on {submission.student}:\n{traceback.format_exc()}", file=sys.stderr)
+    return grader_failure(submission.student, exc, batch.skeleton, batch.isolation)
+
+
+def _in_slot(submission: Submission, read: tuple[str, str], batch: Batch) -> tuple[dict[str, Any], Any]:
+    """:func:`grade_and_save` in a grading process (:mod:`armstrong.grading.slots`), with its slot and runtime."""
+    slot, runtime = slots.current()
+    return grade_and_save(submission, read, batch, runtime, slot)
+
+
+Graded = Iterator[tuple[Submission, dict[str, Any], Any]]
+
+
+def _in_processes(
+    pool: Executor, runtime: Runtime, todo: list[Submission], reads: dict[str, tuple[str, str]], batch: Batch, jobs: int
+) -> Graded:
+    """Grade ``todo`` in the grading processes; each row as it comes (a broken pool: the rest in threads)."""
+    futures = {pool.submit(_in_slot, s, reads[s.student], batch): s for s in todo}
+    left = []
+    try:
+        for future in as_completed(futures):
+            submission = futures.pop(future)
+            try:
+                data, found = future.result()
+            except BrokenProcessPool:  # a grading process was killed (from outside): grade it again here
+                left.append(submission)
+                continue
+            yield submission, data, found
+    finally:
+        for future in futures:
+            future.cancel()
+    if left:
+        print(f"a grading process ended: {plural(len(left), 'submission')} graded again in threads", file=sys.stderr)
+        yield from _in_threads(runtime, sorted(left, key=lambda s: s.student), reads, batch, jobs)
+
+
+def _in_threads(
+    runtime: Runtime, todo: list[Submission], reads: dict[str, tuple[str, str]], batch: Batch, jobs: int
+) -> Graded:
+    """Grade ``todo`` in ``jobs`` threads of the grader's process; each row as it comes."""
+    free: queue.Queue[int] = queue.Queue()
+    for slot in range(max(jobs, 1)):
+        free.put(slot)
+
+    def work(submission: Submission) -> tuple[dict[str, Any], Any]:
+        slot = free.get()
+        try:
+            return grade_and_save(submission, reads[submission.student], batch, runtime, slot)
+        finally:
+            free.put(slot)
+
+    with ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool:
+        futures = {pool.submit(work, s): s for s in todo}
+        try:
+            for future in as_completed(futures):
+                # popped: a graded submission's row is all that is kept to the batch's end
+                submission = futures.pop(future)
+                yield submission, *future.result()
+        finally:
+            for future in futures:
+                future.cancel()
 
 
 def grade_submissions(
@@ -343,7 +382,8 @@ def grade_submissions(
     out_dir : path
         Where grades.csv and the per-student folders go (created if needed).
     jobs : int
-        Submissions graded in parallel (one worker process each).
+        Submissions graded in parallel (one worker process each; from
+        :data:`IN_PROCESSES_FROM` submissions, each slot in a grading process of its own).
     timeout_s, submission_timeout_s : float
         Wall clock per call and per submission.
     resume : bool
@@ -369,20 +409,18 @@ def grade_submissions(
     out.mkdir(parents=True, exist_ok=True)
     if isolation == "container":
         out.chmod(0o700)  # the workers' uid must not read the gradebook
-    limits = Limits(timeout_s=timeout_s, submission_timeout_s=submission_timeout_s)
     skeleton = all_tests("names")  # the tests' names and points, for a row the grader failed on
     test_names = [t.name for t in skeleton]
     rows: dict[str, dict[str, Any]] = {}
-    sources: dict[str, str] = {}  # for copy detection, once the batch is graded
+    reads = {s.student: ("", s.problem) if s.problem else read_submission(s.path) for s in submissions}
+    sources = {student: text for student, (text, _) in reads.items() if text}  # for copy detection
     todo = []
     for submission in submissions:
-        source = "" if submission.problem else read_submission(submission.path)[0]
-        if source:
-            sources[submission.student] = source
         keep = resume and not submission.problem
-        previous = _previous(out, submission, source_sha256(source), isolation) if keep else None
-        if previous is not None:
-            rows[submission.student] = previous
+        sha = source_sha256(reads[submission.student][0])
+        data = previous(out, submission.folder, submission.student, sha, isolation) if keep else None
+        if data is not None:
+            rows[submission.student] = data
         else:
             todo.append(submission)
     if rows:  # say so: the summary line counts them with the rest
@@ -392,78 +430,63 @@ def grade_submissions(
             file=sys.stderr,
         )
     hide = [out, *submission_folders(submissions)]
-    slots: queue.Queue[int] = queue.Queue()
-    for slot in range(max(jobs, 1)):
-        slots.put(slot)
-
-    def work(submission: Submission) -> SubmissionResult:
-        slot = slots.get()
-        try:
-            return grade_one(
-                submission,
-                runtime=runtime,
-                limits=limits,
-                slot=slot,
-                hide=hide,
-                isolation=isolation,
-                audit_hook=audit_hook,
-                preparer=preparer,
-            )
-        except Exception as exc:  # the grader's own failure: this submission's row, and the batch goes on
-            return _failed(submission, exc)
-        finally:
-            slots.put(slot)
-
-    def _failed(submission: Submission, exc: Exception) -> SubmissionResult:
-        tqdm.write(f"the grader failed on {submission.student}:\n{traceback.format_exc()}", file=sys.stderr)
-        return grader_failure(submission.student, exc, skeleton, isolation)
-
-    # Each student's random cases and the reference's answers to them are NumPy work that holds
-    # the GIL (about half the grader's CPU): in processes of their own, the slots' threads only
-    # talk to the workers and judge, and the batch uses every core.
-    preparer = _process_pool(jobs) if len(todo) >= PREPARE_IN_PROCESSES else None
-    with (
-        Runtime() as runtime,
-        ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool,
-        preparer or contextlib.nullcontext(),
-    ):
+    limits = Limits(timeout_s=timeout_s, submission_timeout_s=submission_timeout_s)
+    batch = Batch(out, limits, hide, isolation, audit_hook, skeleton, _boilerplate())
+    prints: dict[str, Any] = {}
+    with Runtime() as runtime:
         runtime.ensure(isolation, hidden_folders(hide))  # stop before the first submission, saying why
-        bar = tqdm(total=len(submissions), initial=len(rows), unit="sub", disable=not progress, desc="grading")
-        futures = {pool.submit(work, s): s for s in todo}
-        written = time.monotonic()
-        try:
-            for future in as_completed(futures):
-                # popped: a graded submission's tests (its cases' arguments and lines) are not kept to the end
-                submission, result = futures.pop(future), future.result()
-                try:
-                    rows[submission.student] = save_result(out, result, submission.folder)
-                except Exception as exc:  # e.g. feedback that cannot be written: the row says so
-                    rows[submission.student] = save_result(out, _failed(submission, exc), submission.folder)
-                # Every few seconds, not after each one: a rewrite costs O(rows) (45 ms at 1000).
-                # results.json is each student's record (a resumed batch reads those).
-                if time.monotonic() - written >= GRADES_CSV_EVERY_S:
-                    write_grades_csv(out, rows, test_names)
-                    written = time.monotonic()
-                bar.update(1)
-                bar.set_postfix_str(f"{result.student}: {result.score:g}/{result.max_score:g}")
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
-        finally:
-            bar.close()
-    write_grades_csv(out, rows, test_names, flag_copies(out, sources))
+        # Forked before any thread of this process (the progress bar's included).
+        pool = slots.start(jobs, runtime) if len(todo) >= IN_PROCESSES_FROM else None
+        with pool or contextlib.nullcontext():
+            graded = (
+                _in_processes(pool, runtime, todo, reads, batch, jobs)
+                if pool
+                else _in_threads(runtime, todo, reads, batch, jobs)
+            )
+            bar = tqdm(total=len(submissions), initial=len(rows), unit="sub", disable=not progress, desc="grading")
+            written = time.monotonic()
+            try:
+                for submission, data, found in graded:
+                    rows[submission.student] = data
+                    if found is not None:
+                        prints[submission.student] = found
+                    # Every few seconds, not after each one: a rewrite costs O(rows) (45 ms at 1000).
+                    # results.json is each student's record (a resumed batch reads those).
+                    if time.monotonic() - written >= GRADES_CSV_EVERY_S:
+                        write_grades_csv(out, rows, test_names)
+                        written = time.monotonic()
+                    bar.update(1)
+                    bar.set_postfix_str(f"{submission.student}: {data['score']:g}")
+            finally:
+                graded.close()
+                bar.close()
+    write_grades_csv(out, rows, test_names, flag_copies(out, sources, prints))
     return rows
 
 
-def flag_copies(out: Path, sources: dict[str, str]) -> dict[str, str]:
-    """Compare the batch (:mod:`armstrong.grading.similarity`): ``similarity.html``, and each row's cell."""
+def _boilerplate() -> tuple[int, ...] | None:
+    """The stub's fingerprints for the grading processes, or None (copy detection then says why, at the end)."""
+    try:
+        from armstrong.grading.release import library_sources
+        from armstrong.grading.similarity import boilerplate_of
+
+        return boilerplate_of(library_sources()[0])
+    except Exception:
+        return None
+
+
+def flag_copies(out: Path, sources: dict[str, str], prints: dict[str, Any] | None = None) -> dict[str, str]:
+    """Compare the batch (:mod:`armstrong.grading.similarity`): ``similarity.html``, and each row's cell.
+
+    ``prints`` holds the fingerprints made while grading (student -> fingerprint); the
+    others are made here.
+    """
     from armstrong.grading.release import library_sources
     from armstrong.grading.similarity import write_report
 
     try:
         stub, library = library_sources()
-        matches = write_report(out, sources, stub, library)
+        matches = write_report(out, sources, stub, library, prints)
     except Exception as exc:  # advisory only: a failure here must never cost the gradebook
         print(
             f"copy detection did not run ({type(exc).__name__}: {exc}); grades.csv has no similarity", file=sys.stderr

@@ -58,6 +58,8 @@ INCLUDE = (
 #: What is never shipped: instructor-only modules, docs and caches.
 EXCLUDE = {
     "armstrong/grading/grade.py",
+    "armstrong/grading/gradebook.py",
+    "armstrong/grading/slots.py",
     "armstrong/grading/hidden.py",
     "armstrong/grading/publish.py",
     "armstrong/grading/gradescope.py",

@@ -6,12 +6,10 @@ The engine shared by ``armstrong grade`` (all tests, expected values from the re
 
 from __future__ import annotations
 
-import ast
 import functools
 import hashlib
 import html
 import re
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +21,7 @@ from armstrong.grading.cases import Case, Test, show_inputs
 from armstrong.grading.channel import run_calls, safe_text
 from armstrong.grading.diagnose import Expected, Verdict, judge_outcome
 from armstrong.grading.sandbox import DEFAULT_LIMITS, CallOutcome, Limits, Runtime, SandboxReport
+from armstrong.grading.source import parse
 
 #: Part of every submission's fingerprint (with the grading code and the reference).
 GRADER_VERSION = "1"
@@ -251,17 +250,10 @@ def source_sha256(source: str) -> str:
     return hashlib.sha256(f"{grader_fingerprint()}\n{source}".encode()).hexdigest()
 
 
-#: One ``ast.parse`` at a time: CPython 3.11 keeps the AST builder's recursion depth in shared
-#: state, and two threads parsing at once can fail with "SystemError: AST constructor recursion
-#: depth mismatch" (https://github.com/python/cpython/issues/106905); a batch grades in threads.
-_PARSING = threading.Lock()
-
-
 def static_problem(source: str, filename: str, runtime: Runtime) -> str:
     """Why ``source`` cannot be imported before it runs (a syntax error, a refused import), or ""."""
     try:
-        with _PARSING:
-            tree = ast.parse(source, filename)
+        tree = parse(source)  # the tree copy detection reads too
     except SyntaxError as exc:
         where = f"{filename}, line {exc.lineno}" if exc.lineno else filename
         text = (exc.text or "").rstrip()

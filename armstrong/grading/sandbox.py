@@ -138,6 +138,9 @@ class Runtime:
     def __init__(self, allowlist: Allowlist | None = None) -> None:
         self.allowlist = allowlist or current()
         self.root = Path(tempfile.mkdtemp(prefix="armstrong-runtime-"))
+        #: Whose uids the batch's workers get (:func:`worker_uid`): the process that made the
+        #: runtime, also in the grading processes forked with it (:mod:`armstrong.grading.slots`).
+        self.owner_pid = os.getpid()
         self._checked: set[tuple[str, tuple[str, ...]]] = set()
         self._zygotes: dict[int, Zygote] = {}
         self._lock = threading.Lock()
@@ -167,11 +170,15 @@ class Runtime:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.close_zygotes()
+        shutil.rmtree(self.root, ignore_errors=True)
+
+    def close_zygotes(self) -> None:
+        """End this process's zygotes (a grading process forked with the runtime ends its own)."""
         with self._lock:
             for zygote in self._zygotes.values():
                 zygote.close()
             self._zygotes.clear()
-        shutil.rmtree(self.root, ignore_errors=True)
 
     def zygote(self, slot: int, job: dict[str, Any]) -> tuple[Forked, int]:
         """A child forked by ``slot``'s zygote (started, or restarted, here): it and its result pipe."""
@@ -234,8 +241,11 @@ def hidden_folders(extra: list[str | os.PathLike[str]] = ()) -> list[str]:
     return [str(Path(f).resolve()) for f in folders if Path(f).is_dir()]
 
 
-def worker_uid(slot: int) -> int | None:
+def worker_uid(slot: int, owner_pid: int | None = None) -> int | None:
     """The unprivileged uid of parallel slot ``slot`` when the grader is root, else None.
+
+    ``owner_pid`` (default: this process) is the grader's process: each grader's slots get
+    uids of their own (:data:`UID_STRIDE` per grader).
 
     Examples
     --------
@@ -244,7 +254,8 @@ def worker_uid(slot: int) -> int | None:
     """
     if os.geteuid() != 0:
         return None
-    return settings.SANDBOX_UID_BASE.get() + (os.getpid() % 500) * UID_STRIDE + slot % UID_STRIDE
+    owner_pid = os.getpid() if owner_pid is None else owner_pid
+    return settings.SANDBOX_UID_BASE.get() + (owner_pid % 500) * UID_STRIDE + slot % UID_STRIDE
 
 
 @dataclass
@@ -455,7 +466,7 @@ class Worker:
         import json
 
         self.isolation = isolation
-        self.uid = worker_uid(slot) if isolation in ("bwrap", "container") else None
+        self.uid = worker_uid(slot, runtime.owner_pid) if isolation in ("bwrap", "container") else None
         self.scratch = None
         #: A child of the slot's zygote (bubblewrap as root), else a process of its own.
         self.forked = isolation == "bwrap" and self.uid is not None

@@ -16,6 +16,7 @@ for the instructor to read the two files side by side, never a grade.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import html
 import io
@@ -28,6 +29,8 @@ import copydetect
 import numpy as np
 from copydetect import CodeFingerprint, compare_files
 from copydetect.utils import filter_code, highlight_overlap
+
+from armstrong.grading.source import parse
 
 #: copydetect's defaults: k-grams of 25 tokens, every 25-token match guaranteed to be found.
 NOISE_TOKENS, GUARANTEE_TOKENS = 25, 30
@@ -80,19 +83,31 @@ def unfold(text: str) -> str:
     "x = 'a sentence in a string literal, and no code in it'"
     """
     try:
-        tree = ast.parse(text)
+        tree = parse(text)  # the import check's tree (one parse per file)
     except (SyntaxError, ValueError, RecursionError, MemoryError):
         return text
-    hidden = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Constant) and isinstance(node.value, str) and len(node.value) >= MIN_HIDDEN_CHARS:
-            try:
-                inner = ast.parse(node.value)
-            except (SyntaxError, ValueError, RecursionError, MemoryError):
-                continue
-            if any(not isinstance(statement, ast.Expr) for statement in inner.body):
-                hidden.append(node.value)
+    hidden = [
+        node.value
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant)
+        and isinstance(node.value, str)
+        and len(node.value) >= MIN_HIDDEN_CHARS
+        and _is_code(node.value)
+    ]
     return "\n".join([text, *hidden])
+
+
+@functools.lru_cache(maxsize=1024)
+def _is_code(literal: str) -> bool:
+    """Whether a string literal parses as Python with a statement other than a bare expression.
+
+    Cached: the stub's docstrings are in every file (each tried once per process, not per file).
+    """
+    try:
+        inner = ast.parse(literal)
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return False
+    return any(not isinstance(statement, ast.Expr) for statement in inner.body)
 
 
 def _fingerprint(name: str, text: str, boilerplate: list[int] | None = None) -> CodeFingerprint:
@@ -104,6 +119,63 @@ def _fingerprint(name: str, text: str, boilerplate: list[int] | None = None) -> 
         fp=io.StringIO(text),
         language="python",
     )
+
+
+def boilerplate_of(stub: str) -> tuple[int, ...]:
+    """The stub's fingerprints: boilerplate, matched in every file and counted for nothing."""
+    return tuple(sorted(int(h) for h in _fingerprint("stub.py", stub).hashes)) if stub else ()
+
+
+@dataclass(frozen=True)
+class Fingerprint:
+    """One document's copydetect fingerprint, compact: what a grading process sends the grader.
+
+    copydetect's ``CodeFingerprint`` keeps its hashes as NumPy scalars, which pickle a hundred
+    times slower than plain ints (12 ms for one submission). ``text`` is the document as
+    compared (:func:`unfold`); ``where`` maps each fingerprint (a hash) to its k-grams' starts in
+    ``filtered`` (copydetect's ``hash_idx``). The hashes are Python's ``hash()`` of the k-grams,
+    salted per interpreter: a fingerprint compares only with those of the same process or of
+    one forked from it (:mod:`armstrong.grading.slots`).
+    """
+
+    text: str
+    filtered: str
+    offsets: np.ndarray
+    where: dict[int, list[int]]
+    coverage: float
+
+    @classmethod
+    def of(cls, found: CodeFingerprint) -> Fingerprint:
+        """The compact form of copydetect's fingerprint."""
+        where = {int(h): [int(i) for i in idx] for h, idx in found.hash_idx.items()}
+        return cls(found.raw_code, found.filtered_code, np.asarray(found.offsets), where, float(found.token_coverage))
+
+    def code_fingerprint(self) -> CodeFingerprint:
+        """copydetect's own object again, for :func:`copydetect.compare_files`."""
+        found = CodeFingerprint.__new__(CodeFingerprint)
+        found.filename, found.raw_code, found.filtered_code = "utils.py", self.text, self.filtered
+        found.offsets, found.hashes, found.hash_idx = self.offsets, set(self.where), self.where
+        found.k, found.token_coverage = NOISE_TOKENS, self.coverage
+        return found
+
+
+@functools.lru_cache(maxsize=64)
+def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | None:
+    """A submission's fingerprint (the code in its strings unfolded), or None for a file the lexer cannot read.
+
+    Identical files (an untouched stub, two students' shared file) are lexed once per process:
+    Pygments is most of the cost, about 50 ms for a whole ``utils.py``.
+
+    Examples
+    --------
+    >>> found = fingerprint("def f(a, b):\\n" + "".join(f"    a = a * {i} - b\\n" for i in range(12)))
+    >>> found.coverage > 0, found is fingerprint(found.text)
+    (True, True)
+    """
+    try:
+        return Fingerprint.of(_fingerprint("utils.py", unfold(text), list(boilerplate)))
+    except Exception:  # a file the lexer cannot read is left out, never the batch
+        return None
 
 
 def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
@@ -134,8 +206,20 @@ def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
     return found
 
 
+def _shared_counts(documents: list[CodeFingerprint]) -> np.ndarray:
+    """How many fingerprints each pair of documents shares (a sparse product: no n^2 set intersections)."""
+    from scipy.sparse import csr_matrix
+
+    hashes = [np.fromiter(d.hashes, dtype=np.int64, count=len(d.hashes)) for d in documents]
+    every = np.concatenate(hashes) if hashes else np.zeros(0, np.int64)
+    columns = np.unique(every, return_inverse=True)[1].ravel()
+    rows = np.repeat(np.arange(len(documents)), [len(h) for h in hashes])
+    counts = csr_matrix((np.ones(len(every), np.int32), (rows, columns)), shape=(len(documents), columns.size))
+    return (counts @ counts.T).toarray()
+
+
 def compare(
-    sources: dict[str, str], stub: str, kit: dict[str, str]
+    sources: dict[str, str], stub: str, kit: dict[str, str], prints: dict[str, Fingerprint | None] | None = None
 ) -> tuple[dict[str, Match], dict[str, str], dict[str, str]]:
     """Each submission's closest other submission or kit file, and the texts the report shows.
 
@@ -147,6 +231,9 @@ def compare(
         The shipped stub's text (boilerplate).
     kit : dict
         Kit file name (``armstrong/methods/axxb.py``) -> its text: the bundle's library.
+    prints : dict, optional
+        Student id -> :func:`fingerprint` of the text with ``boilerplate_of(stub)``, made
+        already (in the grading processes); the others are made here.
 
     Returns
     -------
@@ -164,16 +251,20 @@ def compare(
     >>> found["ann"].other, round(found["ann"].score, 2), "cy" in found
     ('ben', 1.0, False)
     """
-    boilerplate = sorted(_fingerprint("stub.py", stub).hashes) if stub else []
-    texts = {sid: unfold(text) for sid, text in sources.items()}
-    once: dict[str, CodeFingerprint] = {}  # identical files are lexed once (Pygments is most of the cost)
-    for text in texts.values():
-        if text not in once:
-            try:
-                once[text] = _fingerprint("utils.py", text, boilerplate)
-            except Exception:  # a file the lexer cannot read is left out, never the batch
-                continue
-    prints = {sid: once[text] for sid, text in texts.items() if text in once}
+    boilerplate = boilerplate_of(stub)
+    made = prints or {}
+    compact = {sid: made.get(sid) or fingerprint(text, boilerplate) for sid, text in sources.items()}
+    compact = {sid: found for sid, found in compact.items() if found is not None}
+    texts = {sid: found.text for sid, found in compact.items()}
+    # One document per distinct text: identical files are ranked and compared once.
+    distinct: dict[str, int] = {}
+    documents: list[CodeFingerprint] = []
+    row = {}
+    for sid, found in compact.items():
+        if found.text not in distinct:
+            distinct[found.text] = len(documents)
+            documents.append(found.code_fingerprint())
+        row[sid] = distinct[found.text]
     owners: dict[str, str] = {}
     if kit:
         joined, start = [], 0
@@ -182,21 +273,31 @@ def compare(
             joined.append(text)
             start += len(text) + 1
         texts[KIT] = "\n".join(joined)
-        prints[KIT] = _kit_fingerprint(texts[KIT], boilerplate)
+        row[KIT] = len(documents)
+        documents.append(_kit_fingerprint(texts[KIT], list(boilerplate)))
+    names = list(row)  # the students in the given order, then the kit: ties go to the first
+    rows = np.array([row[name] for name in names], dtype=int)
+    shared = _shared_counts(documents) if documents else np.zeros((0, 0), int)
+    compared: dict[tuple[int, int], tuple[float, tuple[np.ndarray, np.ndarray]]] = {}
     matches = {}
-    for sid in sources:
-        if sid not in prints or prints[sid].token_coverage == 0:
+    for index, sid in enumerate(names):
+        if sid == KIT or documents[row[sid]].token_coverage == 0:
             continue  # nothing beyond the stub: nothing to compare
+        # Shared fingerprints rank the candidates cheaply; only the few nearest get
+        # copydetect's full comparison.
+        counts = shared[row[sid], rows]
+        others = np.delete(np.arange(len(names)), index)
+        nearest = others[np.argsort(-counts[others], kind="stable")[:CANDIDATES]]
         best: Match | None = None
-        mine = prints[sid].hashes
-        # Shared fingerprints rank the candidates cheaply (set intersections); only the few
-        # nearest get copydetect's full comparison, so a class of n costs n^2 set operations.
-        nearest = sorted((o for o in prints if o != sid), key=lambda o: -len(mine & prints[o].hashes))
-        for other in nearest[:CANDIDATES]:
-            _, (share, _), slices = compare_files(prints[sid], prints[other])
+        for other in nearest:
+            pair = (row[sid], rows[other])
+            if pair not in compared:
+                _, (share, _), slices = compare_files(documents[pair[0]], documents[pair[1]])
+                compared[pair] = float(share), (np.asarray(slices[0]), np.asarray(slices[1]))
+            share, slices = compared[pair]
             if best is None or share > best.score:
-                name = _kit_file(owners, slices[1]) if other == KIT else other
-                best = Match(sid, name, float(share), (np.asarray(slices[0]), np.asarray(slices[1])))
+                name = _kit_file(owners, slices[1]) if names[other] == KIT else names[other]
+                best = Match(sid, name, share, slices)
         if best is not None:
             matches[sid] = best
     return matches, texts, owners
@@ -262,9 +363,15 @@ def _clip(slices: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]
     return keep, np.vstack([starts[keep] - lo, ends[keep] - lo]).astype(int)
 
 
-def write_report(out_dir: Path, sources: dict[str, str], stub: str, kit: dict[str, str]) -> dict[str, Match]:
+def write_report(
+    out_dir: Path,
+    sources: dict[str, str],
+    stub: str,
+    kit: dict[str, str],
+    prints: dict[str, Fingerprint | None] | None = None,
+) -> dict[str, Match]:
     """Compare (:func:`compare`), write ``out_dir/similarity.html``, and return each student's match."""
-    matches, texts, owners = compare(sources, stub, kit)
+    matches, texts, owners = compare(sources, stub, kit, prints)
     path = out_dir / "similarity.html"
     tmp = path.with_name(".similarity.html.tmp")
     tmp.write_text(report_html(matches, texts, owners), encoding="utf-8")

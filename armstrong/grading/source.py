@@ -13,9 +13,12 @@ one ``importlib`` uses to read source.
 
 from __future__ import annotations
 
+import ast
+import functools
 import io
 import os
 import stat
+import threading
 import tokenize
 from pathlib import Path
 
@@ -23,6 +26,26 @@ from armstrong.grading.channel import safe_text
 
 #: Largest utils.py read (the stub is about 10 kB).
 MAX_SOURCE_BYTES = 256 * 1024
+#: One ``ast.parse`` at a time: CPython 3.11 keeps the AST builder's recursion depth in shared
+#: state, and two threads parsing at once can fail with "SystemError: AST constructor recursion
+#: depth mismatch" (https://github.com/python/cpython/issues/106905); a batch may grade in threads.
+_PARSING = threading.Lock()
+
+
+@functools.lru_cache(maxsize=4)
+def parse(source: str) -> ast.Module:
+    """``ast.parse(source)``, made once for the grader's readers of one file (the import check,
+    copy detection's :func:`~armstrong.grading.similarity.unfold`): read the tree, never change it.
+
+    Raises what ``ast.parse`` raises (``SyntaxError``, ``ValueError`` for a null byte, ...).
+
+    Examples
+    --------
+    >>> parse("import numpy as np") is parse("import numpy as np")
+    True
+    """
+    with _PARSING:
+        return ast.parse(source)
 
 
 def decode_source(data: bytes, name: str = "utils.py") -> tuple[str, str]:
