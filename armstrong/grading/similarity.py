@@ -22,6 +22,7 @@ import html
 import io
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,9 +174,79 @@ def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | N
     (True, True)
     """
     try:
-        return Fingerprint.of(_fingerprint("utils.py", unfold(text), list(boilerplate)))
+        unfolded = unfold(text)
+        code, offsets = filtered(unfolded)
+        found = CodeFingerprint(
+            "utils.py",
+            NOISE_TOKENS,
+            GUARANTEE_TOKENS - NOISE_TOKENS + 1,
+            list(boilerplate),
+            False,
+            fp=io.StringIO(code),
+        )
+        found.raw_code, found.offsets = unfolded, offsets  # as if filtered there (filter=False took the text as given)
+        return Fingerprint.of(found)
     except Exception:  # a file the lexer cannot read is left out, never the batch
         return None
+
+
+#: A ``class`` statement: copydetect's filter records a class name's entry as the name's length,
+#: not as the running count of removed characters (copydetect 0.5.0, ``utils.filter_code``),
+#: so statement-by-statement filtering could not be shifted into place; such a file is filtered whole.
+_CLASS = re.compile(r"\bclass\b")
+
+
+def filtered(text: str) -> tuple[str, np.ndarray]:
+    """copydetect's ``filter_code(text, "utils.py", "python")``, made statement by statement, each one's cached.
+
+    Pygments is most of copy detection's cost (about 50 ms for a whole ``utils.py``), and most
+    of a class's functions are the same in many files: the stub's untouched exercises, a shared
+    solution. Each piece runs from a top-level statement's first line to the next's; Pygments'
+    Python lexer is at its root state there, so the tokens are those of the whole file, and each
+    piece's filtered text and ``offsets`` (the characters filtered out before each point) are
+    shifted into place (a piece costs about 10 % more than its share of the whole file the first
+    time, and nothing after). The filtered text is identical; ``offsets`` maps
+    every position to the same place (it only lacks entries that repeat a position). A text
+    this cannot split exactly (a ``class``, a ``\\r``, a byte-order mark, a leading blank line, a
+    syntax error) is filtered whole.
+
+    Examples
+    --------
+    >>> text = "import numpy as np\\n\\n\\ndef f(a):\\n    'Doc.'\\n    return np.eye(4) @ a  # why\\n"
+    >>> filtered(text)[0] == filter_code(text, "utils.py", "python")[0]
+    True
+    """
+    starts = _statement_starts(text)
+    if starts is None:
+        return filter_code(text, "utils.py", "python")
+    outs, entries, written, removed = [], [], 0, 0
+    for index, (start, end) in enumerate(zip(starts, [*starts[1:], len(text)], strict=True)):
+        piece = text[start:end]
+        out, offsets = _filtered_piece(piece)
+        entries.append(offsets[(0 if index == 0 else 1) :] + [written, removed])
+        outs.append(out)
+        written += len(out)
+        removed += len(piece) - len(out)  # the lexer strips a piece's blank lines at its end: counted here
+    return "".join(outs), np.concatenate(entries)
+
+
+def _statement_starts(text: str) -> list[int] | None:
+    """Where each line holding the start of a top-level statement begins (the first at 0), or None: filter whole."""
+    if "\r" in text or text.startswith(("\ufeff", "\n")) or _CLASS.search(text):
+        return None
+    try:
+        tree = parse(text)
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
+        return None
+    line_starts = np.concatenate([[0], np.cumsum([len(line) + 1 for line in text.split("\n")])])
+    lines = sorted({node.lineno for node in tree.body} - {1})  # finer pieces cost more in Pygments' set-up
+    return [0, *(int(line_starts[line - 1]) for line in lines)]
+
+
+@functools.lru_cache(maxsize=8192)
+def _filtered_piece(piece: str) -> tuple[str, np.ndarray]:
+    out, offsets = filter_code(piece, "utils.py", "python")
+    return out, np.asarray(offsets, dtype=np.int64).reshape(-1, 2)
 
 
 def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
