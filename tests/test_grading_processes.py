@@ -204,3 +204,28 @@ def test_a_fingerprint_crosses_to_the_grader_compact_and_compares_the_same():
         _, expected_shares, expected_slices = compare_files(full, other)
         assert shares == expected_shares
         assert all(np.array_equal(a, b) for a, b in zip(slices, expected_slices, strict=True))
+
+
+def test_the_random_cases_built_unchecked_are_those_the_checked_construction_gave(monkeypatch):
+    """The records' random generators build their transforms unchecked (``build.T``, not ``make_transform``)."""
+    from armstrong.grading.hidden import random_tests
+    from armstrong.grading.records import (
+        average_transforms,
+        average_transforms_properly,
+        calibration_simplified,
+        solve_three_pose_eye_in_hand,
+    )
+    from armstrong.transforms import make_transform
+
+    def wires(student):
+        return {case.id: case.wire for test in random_tests(student) for case in test.cases}
+
+    unchecked = {student: wires(student) for student in ("alice", "s0042")}
+    for module in (
+        average_transforms,
+        average_transforms_properly,
+        calibration_simplified,
+        solve_three_pose_eye_in_hand,
+    ):
+        monkeypatch.setattr(module, "T", make_transform)
+    assert {student: wires(student) for student in unchecked} == unchecked

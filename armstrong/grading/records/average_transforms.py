@@ -23,9 +23,9 @@ def _reversed_order(angles: np.ndarray) -> np.ndarray:
 
 def _random(rng: np.random.Generator) -> tuple:
     # Near one pose, angles away from +-180 deg (where the workshop's Euler average breaks).
-    centre = make_transform(rot_z(rng.uniform(-2.5, 2.5)) @ rot_x(rng.uniform(-2.5, 2.5)), rng.uniform(-500, 500, 3))
+    centre = T(rot_z(rng.uniform(-2.5, 2.5)) @ rot_x(rng.uniform(-2.5, 2.5)), rng.uniform(-500, 500, 3))
     count = int(rng.integers(3, 9))
-    return ([centre @ make_transform(random_rotation(rng, 3.0), rng.normal(0.0, 2.0, size=3)) for _ in range(count)],)
+    return ([centre @ T(random_rotation(rng, 3.0), rng.normal(0.0, 2.0, size=3)) for _ in range(count)],)
 
 
 RECORD = Record(

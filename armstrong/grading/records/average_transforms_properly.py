@@ -17,19 +17,19 @@ def _t_mean(Ms) -> np.ndarray:
 
 
 def _around(centre: np.ndarray, rng: np.random.Generator, count: int, spread_deg: float = 2.0) -> tuple:
-    samples = [centre @ make_transform(random_rotation(rng, spread_deg), rng.normal(0.0, 2.0, 3)) for _ in range(count)]
+    samples = [centre @ T(random_rotation(rng, spread_deg), rng.normal(0.0, 2.0, 3)) for _ in range(count)]
     return (samples,)
 
 
 def _looking_down(rng: np.random.Generator, count: int) -> tuple:
     """A camera straight above the table (roll 180 deg), any yaw: where the angle average wraps."""
-    return _around(make_transform(rot_z(rng.uniform(-np.pi, np.pi)) @ rot_x(np.pi), [240.0, 0.0, 560.0]), rng, count)
+    return _around(T(rot_z(rng.uniform(-np.pi, np.pi)) @ rot_x(np.pi), [240.0, 0.0, 560.0]), rng, count)
 
 
 def _random(rng: np.random.Generator) -> tuple:
     if rng.random() < 0.5:
         return _looking_down(rng, int(rng.integers(4, 10)))
-    centre = make_transform(rot_z(rng.uniform(-3, 3)) @ rot_y(rng.uniform(-1, 1)), rng.uniform(-400, 400, 3))
+    centre = T(rot_z(rng.uniform(-3, 3)) @ rot_y(rng.uniform(-1, 1)), rng.uniform(-400, 400, 3))
     return _around(centre, rng, int(rng.integers(3, 10)))
 
 

@@ -26,13 +26,13 @@ from armstrong.grading.records.build import (
     xyz,
 )
 from armstrong.markers.tag import mounts_in_use
-from armstrong.transforms import make_transform, rot_x, rot_z
+from armstrong.transforms import rot_x, rot_z
 
 
 def _rig(rng: np.random.Generator, count: int, T_ee_tag: np.ndarray | None = None) -> tuple:
     """``count`` samples of a random oblique rig with this mount (default :func:`case_mount`), noisy detections."""
     T_ee_tag = case_mount() if T_ee_tag is None else T_ee_tag
-    T_base_camera = make_transform(
+    T_base_camera = T(
         rot_z(rng.uniform(-0.6, 0.6)) @ rot_x(np.deg2rad(rng.uniform(115, 145))),
         [rng.uniform(150, 300), rng.uniform(250, 400), rng.uniform(300, 450)],
     )

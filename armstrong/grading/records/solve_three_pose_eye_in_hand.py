@@ -3,15 +3,14 @@
 import numpy as np
 
 from armstrong.grading.records import Example, Mistake, Record
-from armstrong.grading.records.build import random_rotation
+from armstrong.grading.records.build import T, random_rotation
 from armstrong.transforms import invert, make_transform, rot_x, rot_y, rot_z
 
 
 def _session(T_ee_camera: np.ndarray, T_base_marker: np.ndarray, turns: list) -> tuple:
     """Three flange poses looking down at the marker, turned as ``turns`` says, and what the camera sees."""
     E = tuple(
-        make_transform(rot_x(np.pi) @ rot_x(a) @ rot_y(b) @ rot_z(c), [220.0 + 40 * a, -80.0 + 30 * b, 260.0])
-        for a, b, c in turns
+        T(rot_x(np.pi) @ rot_x(a) @ rot_y(b) @ rot_z(c), [220.0 + 40 * a, -80.0 + 30 * b, 260.0]) for a, b, c in turns
     )
     C = tuple(invert(e @ T_ee_camera) @ T_base_marker for e in E)
     return E, C
@@ -22,8 +21,8 @@ _MARKER = make_transform(rot_z(0.6) @ rot_x(np.pi), [215.0, -90.0, 0.0])
 
 
 def _random(rng: np.random.Generator) -> tuple:
-    mount = make_transform(random_rotation(rng, 20.0), rng.uniform([-40, -20, 40], [0, 20, 80]))
-    marker = make_transform(rot_z(rng.uniform(-np.pi, np.pi)) @ rot_x(np.pi), [rng.uniform(180, 250), 0.0, 0.0])
+    mount = T(random_rotation(rng, 20.0), rng.uniform([-40, -20, 40], [0, 20, 80]))
+    marker = T(rot_z(rng.uniform(-np.pi, np.pi)) @ rot_x(np.pi), [rng.uniform(180, 250), 0.0, 0.0])
     turns = [
         (0.0, 0.0, 0.0),
         (rng.uniform(0.2, 0.5), 0.0, rng.uniform(-0.5, 0.5)),
@@ -32,7 +31,7 @@ def _random(rng: np.random.Generator) -> tuple:
     E, C = _session(mount, marker, turns)
     # The detector's noise (0.2 deg, 0.3 mm): with it only this closed form gives this answer, not
     # any AX = XB solver (a least-squares one, e.g. armstrong.methods.axxb.eye_in_hand, differs).
-    noisy = tuple(c @ make_transform(random_rotation(rng, 0.2), rng.normal(0.0, 0.3, 3)) for c in C)
+    noisy = tuple(c @ T(random_rotation(rng, 0.2), rng.normal(0.0, 0.3, 3)) for c in C)
     return E, noisy
 
 
