@@ -144,11 +144,11 @@ class Verdict:
 
 def _near(a: np.ndarray, b: np.ndarray, atol: float, rtol: float = 0.0) -> bool:
     """``np.allclose`` without its overhead (the judge compares thousands of candidates)."""
-    return bool(np.all(np.abs(a - b) <= atol + rtol * np.abs(b)))
+    return bool((np.abs(a - b) <= atol + rtol * np.abs(b)).all())  # the method: np.all dispatches first
 
 
 def _close(kind: str, a: np.ndarray, b: np.ndarray) -> bool:
-    if a.shape != b.shape or not np.all(np.isfinite(a)):
+    if a.shape != b.shape or not np.isfinite(a).all():
         return False
     if kind in ("transform", "affine") and a.shape == (4, 4):
         return (
@@ -237,7 +237,7 @@ def judge_value(expected: Expected, value: dict[str, Any], *, hidden: bool = Fal
             array = np.array(value["data"], dtype=float).reshape([int(n) for n in value["shape"]])
     except (KeyError, TypeError, ValueError):
         return Verdict(False, "not_numbers", "the worker's reply was not numbers")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         return Verdict(False, "nan")
     answer = _as_answer(expected, array)
     if _close(expected.kind, answer, E):

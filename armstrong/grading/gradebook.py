@@ -87,5 +87,5 @@ def save_result(out_dir: Path, result: SubmissionResult, folder: str = "") -> di
     folder_path.mkdir(parents=True, exist_ok=True)
     write_atomic(folder_path / "feedback.md", result.feedback_markdown())
     data = result.to_gradescope()
-    write_atomic(folder_path / "results.json", json.dumps(data, indent=1))
+    write_atomic(folder_path / "results.json", json.dumps(data))  # no indent: json's C encoder
     return data

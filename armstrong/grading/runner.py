@@ -110,6 +110,11 @@ class SubmissionResult:
     def max_score(self) -> float:
         return round(sum(r.test.points for r in self.results), 2)
 
+    @functools.cached_property
+    def outputs(self) -> list[str]:
+        """Each test's feedback (:meth:`TestResult.output`), made once for results.json and feedback.md."""
+        return [r.output(self.problem) for r in self.results]
+
     def exercise_verdicts(self) -> dict[str, list[str]]:
         """Exercise -> mistakes found (empty list: all passed)."""
         found: dict[str, list[str]] = {name: [] for name in EXERCISES}
@@ -143,11 +148,11 @@ class SubmissionResult:
                     "score": r.score,
                     "max_score": r.test.points,
                     "status": "passed" if r.passed == len(r.verdicts) else "failed",
-                    "output": _capped(r.output(self.problem), TEST_OUTPUT_CHARS),
+                    "output": _capped(output, TEST_OUTPUT_CHARS),
                     "tags": [r.test.exercise, r.test.kind],
                     "visibility": "visible",
                 }
-                for index, r in enumerate(self.results)
+                for index, (r, output) in enumerate(zip(self.results, self.outputs, strict=True))
             ],
             "extra_data": {
                 "student": self.student,
@@ -174,16 +179,16 @@ class SubmissionResult:
                 "",
             ]
         for exercise in EXERCISES:
-            mine = [r for r in self.results if r.test.exercise == exercise]
+            mine = [(r, out) for r, out in zip(self.results, self.outputs, strict=True) if r.test.exercise == exercise]
             if not mine:
                 continue
-            ok = all(r.passed == len(r.verdicts) for r in mine)
+            ok = all(r.passed == len(r.verdicts) for r, _ in mine)
             lines.append(f"## {'✓' if ok else '✗'} `{exercise}` (notebook {EXERCISES[exercise].notebook})")
             lines.append("")
-            for r in mine:
+            for r, output in mine:
                 lines.append(f"**{r.test.name}** — {r.score:g} / {r.test.points:g}")
                 lines.append("")
-                lines.append(html.escape(r.output(self.problem), quote=False))
+                lines.append(html.escape(output, quote=False))
                 lines.append("")
         if self.report.output:
             more = "\n… (output cut here)" if self.report.output_truncated else ""
