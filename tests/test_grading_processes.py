@@ -229,3 +229,22 @@ def test_the_random_cases_built_unchecked_are_those_the_checked_construction_gav
     ):
         monkeypatch.setattr(module, "T", make_transform)
     assert {student: wires(student) for student in unchecked} == unchecked
+
+
+def test_the_benchmark_s_nbgrader_notebook_passes_a_correct_file_on_every_rig():
+    """bench_grading's nbgrader notebooks checked every rig's public case, so a correct file on a
+    student's own rig failed Practice 2's cell and calibration_simplified's (12 cells over 6 notebooks)."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from bench_grading import _notebook
+
+    from armstrong.grading.hidden import student_mount
+
+    students = {student_mount(f"s{index:04d}"): f"s{index:04d}" for index in range(40)}
+    assert len(students) >= 3  # several rigs, not only the slides' mount
+    for student in students.values():
+        notebook = _notebook(reference_for_rig(student), student)
+        namespace: dict = {}
+        for cell in notebook["cells"]:  # as nbgrader's autograde runs them, in one kernel
+            exec(compile(cell["source"], f"{student} cell", "exec"), namespace)
