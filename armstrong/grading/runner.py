@@ -6,12 +6,10 @@ The engine shared by ``armstrong grade`` (all tests, expected values from the re
 
 from __future__ import annotations
 
-import ast
 import functools
 import hashlib
 import html
 import re
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +21,7 @@ from armstrong.grading.cases import Case, Test, show_inputs
 from armstrong.grading.channel import run_calls, safe_text
 from armstrong.grading.diagnose import Expected, Verdict, judge_outcome
 from armstrong.grading.sandbox import DEFAULT_LIMITS, CallOutcome, Limits, Runtime, SandboxReport
+from armstrong.grading.source import parse
 
 #: Part of every submission's fingerprint (with the grading code and the reference).
 GRADER_VERSION = "1"
@@ -111,6 +110,11 @@ class SubmissionResult:
     def max_score(self) -> float:
         return round(sum(r.test.points for r in self.results), 2)
 
+    @functools.cached_property
+    def outputs(self) -> list[str]:
+        """Each test's feedback (:meth:`TestResult.output`), made once for results.json and feedback.md."""
+        return [r.output(self.problem) for r in self.results]
+
     def exercise_verdicts(self) -> dict[str, list[str]]:
         """Exercise -> mistakes found (empty list: all passed)."""
         found: dict[str, list[str]] = {name: [] for name in EXERCISES}
@@ -144,11 +148,11 @@ class SubmissionResult:
                     "score": r.score,
                     "max_score": r.test.points,
                     "status": "passed" if r.passed == len(r.verdicts) else "failed",
-                    "output": _capped(r.output(self.problem), TEST_OUTPUT_CHARS),
+                    "output": _capped(output, TEST_OUTPUT_CHARS),
                     "tags": [r.test.exercise, r.test.kind],
                     "visibility": "visible",
                 }
-                for index, r in enumerate(self.results)
+                for index, (r, output) in enumerate(zip(self.results, self.outputs, strict=True))
             ],
             "extra_data": {
                 "student": self.student,
@@ -175,16 +179,16 @@ class SubmissionResult:
                 "",
             ]
         for exercise in EXERCISES:
-            mine = [r for r in self.results if r.test.exercise == exercise]
+            mine = [(r, out) for r, out in zip(self.results, self.outputs, strict=True) if r.test.exercise == exercise]
             if not mine:
                 continue
-            ok = all(r.passed == len(r.verdicts) for r in mine)
+            ok = all(r.passed == len(r.verdicts) for r, _ in mine)
             lines.append(f"## {'✓' if ok else '✗'} `{exercise}` (notebook {EXERCISES[exercise].notebook})")
             lines.append("")
-            for r in mine:
+            for r, output in mine:
                 lines.append(f"**{r.test.name}** — {r.score:g} / {r.test.points:g}")
                 lines.append("")
-                lines.append(html.escape(r.output(self.problem), quote=False))
+                lines.append(html.escape(output, quote=False))
                 lines.append("")
         if self.report.output:
             more = "\n… (output cut here)" if self.report.output_truncated else ""
@@ -251,17 +255,10 @@ def source_sha256(source: str) -> str:
     return hashlib.sha256(f"{grader_fingerprint()}\n{source}".encode()).hexdigest()
 
 
-#: One ``ast.parse`` at a time: CPython 3.11 keeps the AST builder's recursion depth in shared
-#: state, and two threads parsing at once can fail with "SystemError: AST constructor recursion
-#: depth mismatch" (https://github.com/python/cpython/issues/106905); a batch grades in threads.
-_PARSING = threading.Lock()
-
-
 def static_problem(source: str, filename: str, runtime: Runtime) -> str:
     """Why ``source`` cannot be imported before it runs (a syntax error, a refused import), or ""."""
     try:
-        with _PARSING:
-            tree = ast.parse(source, filename)
+        tree = parse(source)  # the tree copy detection reads too
     except SyntaxError as exc:
         where = f"{filename}, line {exc.lineno}" if exc.lineno else filename
         text = (exc.text or "").rstrip()
