@@ -381,10 +381,11 @@ def main() -> None:
                     f"nbgrader autograde: {len(subset)} notebooks (19 graded cells each) in {nb_seconds:.1f} s = "
                     f"{nb_rate:.2f} subs/s, {nb_per * 1000:.0f} ms CPU per submission, no sandbox"
                 )
+                wall_x, cpu_x = rate / nb_rate, nb_per / per
                 print(
-                    f"target >= 20x nbgrader: {rate / nb_rate:.1f}x on wall time at this load, "
-                    f"{nb_per / per:.1f}x on CPU per submission "
-                    f"({'met' if min(rate / nb_rate, nb_per / per) >= 20 else 'NOT met on both'})"
+                    f"target >= 20x nbgrader: {wall_x:.1f}x on wall time at this load "
+                    f"({'met' if wall_x >= 20 else 'NOT met'}; nbgrader runs on one core, the kit on {args.jobs}), "
+                    f"{cpu_x:.1f}x on CPU per submission ({'met' if cpu_x >= 20 else 'NOT met'})"
                 )
         else:
             print("nbgrader: skipped (pass --nbgrader-python PY with nbgrader installed)")
