@@ -39,6 +39,7 @@ __all__ = [
     "rotation_from_euler_xyz",
     "rotation_from_axis_angle",
     "axis_angle_from_rotation",
+    "look_at",
 ]
 
 #: How far ``R.T @ R`` may be from the identity (max abs entry) for ``R`` to count as a
@@ -486,6 +487,29 @@ def axis_angle_from_rotation(R: ArrayLike) -> np.ndarray:
         return axis / np.linalg.norm(axis) * theta
     axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (2 * np.sin(theta))
     return axis * theta
+
+
+def look_at(camera_position_mm: ArrayLike, target_mm: ArrayLike, roll_deg: float = 0.0) -> np.ndarray:
+    """``T_base_camera`` of an optical frame (x right, y down, z forward) at a point, aimed at another (mm).
+
+    ``roll_deg`` turns the camera about its optical axis; x stays horizontal at ``roll_deg=0``.
+
+    Examples
+    --------
+    >>> T = look_at(np.array([0.0, 0, 500]), np.array([0.0, 1, 0]))
+    >>> np.round(T[:3, 2], 3) + 0.0   # the optical axis points (almost straight) down
+    array([ 0.   ,  0.002, -1.   ])
+    """
+    eye = _as_float_array(camera_position_mm, "camera_position_mm").reshape(3)
+    z = _as_float_array(target_mm, "target_mm").reshape(3) - eye
+    z = z / np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x = x / np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.column_stack([x, y, z])
+    c, s = np.cos(np.deg2rad(roll_deg)), np.sin(np.deg2rad(roll_deg))
+    R = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return make_transform(R, eye)
 
 
 def format_transform(T: ArrayLike, name: str = "T") -> str:

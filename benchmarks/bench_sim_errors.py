@@ -57,8 +57,9 @@ def magician(rigs: list[int]) -> None:
 
 
 def mycobot(rigs: list[int]) -> None:
+    from armstrong.calibration.eye_in_hand import view_poses
     from armstrong.robots.mycobot import coords_from_transform, forward
-    from armstrong.sim.eye_in_hand import EyeInHandWorld, view_poses
+    from armstrong.sim.eye_in_hand import EyeInHandWorld
 
     _header(
         "myCobot 320, realistic: repeatability (ISO 9283) and zero offsets' error at 12 views",

@@ -142,7 +142,6 @@ def test_eye_in_hand_collect_then_calibrate(tmp_path):
     # the demo's code on the same frames: its measurement (the saved PNGs through measure_marker) and its fit
     from armstrong.calibration import eye_in_hand as eih
     from armstrong.calibration.tolerances import rig_tolerances
-    from armstrong.sim.eye_in_hand import Samples
 
     marker = get_eye_in_hand_world().rig.marker
     E, C, seen = [], [], []
@@ -153,8 +152,7 @@ def test_eye_in_hand_collect_then_calibrate(tmp_path):
         C.append(T_camera_marker)
         seen.append(corners)
     assert all(np.array_equal(a, b) for a, b in zip(seen, _frames_from_lines(tmp_path / "flange", "view"), strict=True))
-    nan = np.full((4, 4), np.nan)
-    samples = Samples(E, C, seen, rec.intrinsics, marker.size_mm, nan, nan, float("nan"))
+    samples = eih.Samples(E, C, seen, rec.intrinsics, marker.size_mm)
     X, M = eih.refine(samples)
     fit = eih.bounds(samples, X, M, tolerances=rig_tolerances(rec.facts))
     assert (

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from armstrong.calibration import eye_in_hand as eih
+from armstrong.calibration.eye_in_hand.model import residuals
 from armstrong.errors import TagNotVisibleError
 from armstrong.sim.eye_in_hand import EyeInHandWorld, synthetic_samples
 from armstrong.transforms import invert, pose_error
@@ -263,10 +264,11 @@ def test_demo_says_the_environment_s_faults_do_not_reach_the_eye_in_hand_rig():
 def test_views_planned_for_200_seeds_on_each_arm_are_never_degenerate(model):
     # The myCobot's coordinate box and flange height (no IK: 400 plans with IK would take minutes; the
     # IK case is the next test). Every set must pass AX = XB's own check with room to spare.
+    from armstrong.calibration.eye_in_hand import MIN_SECOND_AXIS_DEG, motion_spread, view_poses
     from armstrong.exercises import load
     from armstrong.methods import axxb
     from armstrong.robots.mycobot import MIN_FLANGE_Z_MM, check_coords
-    from armstrong.sim.eye_in_hand import MIN_SECOND_AXIS_DEG, make_eye_in_hand_rig, motion_spread, view_poses
+    from armstrong.sim.eye_in_hand import make_eye_in_hand_rig
 
     three_pose = load("solutions").solve_three_pose_eye_in_hand  # the closed form is the exercise's reference
 
@@ -287,7 +289,8 @@ def test_views_planned_for_200_seeds_on_each_arm_are_never_degenerate(model):
 
 @pytest.mark.parametrize("model", ["320", "280"])
 def test_views_the_arm_can_reach_are_not_degenerate(model):
-    from armstrong.sim.eye_in_hand import MIN_SECOND_AXIS_DEG, make_eye_in_hand_rig, motion_spread, view_poses
+    from armstrong.calibration.eye_in_hand import MIN_SECOND_AXIS_DEG, motion_spread, view_poses
+    from armstrong.sim.eye_in_hand import make_eye_in_hand_rig
     from armstrong.sim.mycobot_arm import SimMyCobot
 
     for seed in range(3):
@@ -297,8 +300,9 @@ def test_views_the_arm_can_reach_are_not_degenerate(model):
 
 
 def test_a_degenerate_view_set_names_the_condition_and_the_arm_in_use():
+    from armstrong.calibration.eye_in_hand import view_poses
     from armstrong.errors import ArmstrongError
-    from armstrong.sim.eye_in_hand import make_eye_in_hand_rig, view_poses
+    from armstrong.sim.eye_in_hand import make_eye_in_hand_rig
 
     rig = make_eye_in_hand_rig(0, model="280")
     # Views all but straight above the marker: they differ only by the roll about the optical axis.
@@ -361,7 +365,7 @@ def test_the_95_percent_bounds_hold_on_most_seeds_with_a_per_pose_bias():
         r_deg, t_mm = pose_error(X, s.T_ee_camera_true)
         inside += r_deg <= bound["rotation_deg"] and t_mm <= bound["translation_mm"]
         # the old bound: every detection's residual spread, divided by the 5 frames; 95 % as 1.61 x RMS
-        all_r = eih._residuals(np.zeros(12), X, M, s, np.array(s.corners_px))
+        all_r = residuals(np.zeros(12), X, M, s, np.array(s.corners_px))
         sigma = np.sqrt(np.sum(all_r**2) / (all_r.size - 12))
         old_inside += t_mm <= 1.61 * eih.cramer_rao_bound(s, sigma, 0.0)["translation_mm"]
     assert 10 <= inside <= 12, inside

@@ -5,12 +5,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from armstrong.calibration.eye_in_hand import view_poses
 from armstrong.camera import project_points
 from armstrong.errors import ImageError, TagNotVisibleError
 from armstrong.markers import stag
 from armstrong.markers.pose import MarkerSpec, marker_corners_mm
 from armstrong.robots.mycobot import coords_from_transform
-from armstrong.sim.eye_in_hand import EyeInHandWorld, view_poses
+from armstrong.sim.eye_in_hand import EyeInHandWorld
 from armstrong.transforms import pose_error, transform_points
 
 

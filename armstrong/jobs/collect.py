@@ -172,8 +172,8 @@ def _collect_eye_in_hand(
     from armstrong.markers.pose import TABLE_STAG
     from armstrong.mycobot import connect, initialize_flange_camera
     from armstrong.realsense import get_depth_scale, get_intrinsics, process_frames
-    from armstrong.robots.mycobot import transform_from_coords
-    from armstrong.sim.eye_in_hand import NOMINAL_T_EE_CAMERA, reset_eye_in_hand
+    from armstrong.robots.mycobot import NOMINAL_T_EE_CAMERA, coords_from_transform, transform_from_coords
+    from armstrong.sim.eye_in_hand import reset_eye_in_hand
 
     if which == "sim":
         from armstrong.sim.rig import seed_from
@@ -194,7 +194,7 @@ def _collect_eye_in_hand(
         plan = np.asarray(read_recording(folder).header["poses"], dtype=float)
     else:
         first, _ = eih.measure_marker(lambda: grab()[0], intrinsics, marker, frames=max(frames, 2))
-        plan = np.array([eih.coords_from_transform(T) for T in eih.plan_views(arm, first, int(views), seed=0)])
+        plan = np.array([coords_from_transform(T) for T in eih.plan_views(arm, first, int(views), seed=0)])
     model = str(getattr(arm.model, "name", arm.model))
     facts = {"backend": arm.backend, "seed": None, "arm": {"backend": arm.backend, "model": model}}
     facts["camera"] = camera_facts(pipeline)

@@ -61,8 +61,8 @@ def run_eye_in_hand_demo(
     >>> sorted(report["tracking_error_mm"])
     ['max', 'median']
     """
+    from armstrong.calibration.eye_in_hand.views import calibrate_views
     from armstrong.calibration.tolerances import rig_tolerances
-    from armstrong.jobs.calibrate import calibrate_views
     from armstrong.jobs.tracking import circle_path, flange_above, track
     from armstrong.mycobot import MyCobot
     from armstrong.robots.mycobot import coords_from_transform, forward

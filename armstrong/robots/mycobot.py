@@ -56,7 +56,13 @@ __all__ = [
     "check_joints",
     "check_angles",
     "check_coords",
+    "NOMINAL_T_EE_CAMERA",
 ]
+
+#: The camera flange's drawing (Elephant Robotics' camera flange, as the eye-in-hand article mounts
+#: its camera): the camera 60 mm out along the flange's axis, 20 mm beside it, looking along the axis.
+#: All a lab knows of ``T_ee_camera`` before calibrating; views are planned with it.
+NOMINAL_T_EE_CAMERA = make_transform(None, [-20.0, 0.0, 60.0])
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,7 @@ from armstrong.camera import Intrinsics
 from armstrong.errors import ArmstrongError, ImageError
 from armstrong.markers.tag import WORKSHOP_TAG
 from armstrong.sim.render import SimCamera
-from armstrong.sim.rig import look_at
-from armstrong.transforms import make_transform, rot_z
+from armstrong.transforms import look_at, make_transform, rot_z
 
 __all__ = ["WEBCAM_INTRINSICS", "T_BASE_WEBCAM", "Webcam"]
 

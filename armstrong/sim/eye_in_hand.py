@@ -21,31 +21,23 @@ from typing import Any
 import numpy as np
 
 from armstrong import settings
+from armstrong.calibration.eye_in_hand.planning import view_poses
+from armstrong.calibration.eye_in_hand.samples import Samples
 from armstrong.camera import D405_INTRINSICS, Intrinsics
-from armstrong.errors import UnsafeTargetError
 from armstrong.markers.pose import TABLE_APRILTAG, TABLE_STAG, MarkerSpec, marker_corners_mm, pose_from_corners
-from armstrong.robots.mycobot import coords_from_transform, get_model
-from armstrong.sim.rig import look_at, seed_from
+from armstrong.robots.mycobot import get_model
+from armstrong.sim.rig import seed_from
 from armstrong.transforms import invert, make_transform, rot_x, rot_y, rot_z, transform_points
 
 __all__ = [
     "EyeInHandRig",
-    "NOMINAL_T_EE_CAMERA",
     "make_eye_in_hand_rig",
     "EyeInHandWorld",
     "get_eye_in_hand_world",
     "reset_eye_in_hand",
-    "view_poses",
-    "motion_spread",
-    "MIN_SECOND_AXIS_DEG",
-    "Samples",
     "synthetic_samples",
     "with_noise",
 ]
-
-#: The camera flange's drawing: the camera 60 mm out along the flange axis, 20 mm beside it,
-#: looking along the axis. What a student knows before calibrating (poses are planned with it).
-NOMINAL_T_EE_CAMERA = make_transform(None, [-20.0, 0.0, 60.0])
 
 
 @dataclass(frozen=True)
@@ -176,183 +168,6 @@ def reset_eye_in_hand(
     global _world
     _world = EyeInHandWorld(seed, marker=marker, model=model, profile=profile)
     return _world
-
-
-#: The planned motions must turn the camera by this much (RMS, deg) about their main axis ...
-MIN_TURN_DEG = 10.0
-#: ... and by this much about a second axis: AX = XB needs two rotation axes (Tsai and Lenz 1989,
-#: sec. III), and the mount's offset along the first is only as good as the turns about the second.
-MIN_SECOND_AXIS_DEG = 8.0
-#: A degenerate first set of reachable views grows to at most this many per view wanted.
-_POOL_PER_POSE = 3
-
-
-def _best_three(poses: list[np.ndarray]) -> list[int]:
-    """Indexes of the first pose and the two whose motions from it turn most about a second axis."""
-    best, order = -1.0, [0, 1, 2]
-    for j in range(1, len(poses)):
-        for k in range(j + 1, len(poses)):
-            second = motion_spread([poses[0], poses[j], poses[k]])[1]
-            if second > best:
-                best, order = second, [0, j, k]
-    return order
-
-
-def _best_three_first(poses: list[np.ndarray]) -> list[np.ndarray]:
-    """``poses`` with the three whose two motions from the first turn most about a second axis first.
-
-    The three-pose closed form (and a session cut short) uses the first three: they must not be
-    degenerate where the whole set is not.
-    """
-    order = _best_three(poses)
-    return [poses[i] for i in order] + [p for i, p in enumerate(poses) if i not in order]
-
-
-def _most_spread(pool: list[np.ndarray], n: int) -> list[np.ndarray]:
-    """``n`` of ``pool``: the best three, then one by one the pose that makes the set turn most about a second axis."""
-    chosen = _best_three(pool)
-    while len(chosen) < n:
-        scores = [(motion_spread([pool[i] for i in (*chosen, k)])[1], k) for k in range(len(pool)) if k not in chosen]
-        chosen.append(max(scores)[1])
-    return [pool[i] for i in chosen]
-
-
-def motion_spread(T_base_ee: list[np.ndarray]) -> tuple[float, float]:
-    """How much the pairwise motions turn about their main axis and about a second one (RMS, deg).
-
-    The motions are ``inv(E_j) @ E_i`` (the flange's, as AX = XB takes them). With ``v`` their
-    rotation vectors, the square roots of the two largest eigenvalues of ``mean(v v^T)``: a
-    4-axis arm's motions all turn about z, so their second is 0.
-
-    Examples
-    --------
-    >>> from armstrong.transforms import rot_x, rot_y, rot_z
-    >>> [round(v, 1) for v in motion_spread([np.eye(4), make_transform(rot_x(0.5)), make_transform(rot_y(0.5))])]
-    [28.4, 16.5]
-    >>> motion_spread([np.eye(4), make_transform(rot_z(0.5)), make_transform(rot_z(1.0))])[1]
-    0.0
-    """
-    from armstrong.transforms import axis_angle_from_rotation
-
-    v = np.array(
-        [
-            axis_angle_from_rotation((invert(E_j) @ E_i)[:3, :3])
-            for i, E_i in enumerate(T_base_ee)
-            for E_j in T_base_ee[i + 1 :]
-        ]
-    ).reshape(-1, 3)
-    if len(v) == 0:
-        return 0.0, 0.0
-    values = np.sort(np.clip(np.linalg.eigvalsh(v.T @ v / len(v)), 0.0, None))[::-1]
-    return round(float(np.rad2deg(np.sqrt(values[0]))), 6), round(float(np.rad2deg(np.sqrt(values[1]))), 6)
-
-
-def view_poses(
-    n: int,
-    T_base_marker: np.ndarray,
-    *,
-    seed: int = 0,
-    T_ee_camera: np.ndarray = NOMINAL_T_EE_CAMERA,
-    distance_mm: tuple[float, float] = (150.0, 260.0),
-    max_tilt_deg: float = 35.0,
-    plan: Any = None,
-    arm_name: str = "the arm",
-) -> list[np.ndarray]:
-    """``n`` flange poses ``T_base_ee`` from which the camera sees the marker, their motions' axes spread.
-
-    Camera positions lie on a cap above the marker (``distance_mm``, up to ``max_tilt_deg``
-    off the vertical), each aimed at the marker with a random roll. ``plan(coords)`` (e.g. the
-    arm's ``plan_coords``) rejects a pose the arm cannot reach. The set is checked
-    (:func:`motion_spread`): the motions turn :data:`MIN_TURN_DEG` about their main axis and
-    :data:`MIN_SECOND_AXIS_DEG` about a second one. Should the first ``n`` reachable views fail it, more are
-    drawn (up to three times as many) and the ``n`` of them kept that turn most about a second
-    axis (greedily, from the best three); if they still fail, an error names the condition.
-
-    Raises
-    ------
-    UnsafeTargetError
-        Fewer than ``n`` reachable views.
-    ArmstrongError
-        The reachable views are degenerate; the message names the condition that failed and
-        ``arm_name`` (e.g. ``"the myCobot 320"``).
-
-    Examples
-    --------
-    >>> rig = make_eye_in_hand_rig(0)
-    >>> poses = view_poses(4, rig.T_base_marker)
-    >>> len(poses), motion_spread(poses)[1] >= MIN_SECOND_AXIS_DEG
-    (4, True)
-    """
-    from armstrong.errors import ArmstrongError
-
-    if n < 3:
-        raise ArmstrongError(f"view_poses: {n} poses asked for; AX = XB needs at least 3 (10 or more for a good one)")
-    rng = np.random.default_rng([seed, 5])
-    target = np.asarray(T_base_marker, float)[:3, 3]
-    pool: list[np.ndarray] = []
-    poses: list[np.ndarray] = []
-    turn, second = 0.0, 0.0
-    for _ in range(200 * n):
-        tilt, azimuth = np.deg2rad(rng.uniform(3.0, max_tilt_deg)), rng.uniform(-np.pi, np.pi)
-        direction = np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)])
-        eye = target + rng.uniform(*distance_mm) * direction
-        aim = target + rng.normal(scale=8.0, size=3) * [1, 1, 0]
-        T_base_ee = look_at(eye, aim, roll_deg=rng.uniform(-60, 60)) @ invert(T_ee_camera)
-        if plan is not None:
-            try:
-                plan(coords_from_transform(T_base_ee))
-            except UnsafeTargetError:
-                continue
-        pool.append(T_base_ee)
-        if len(pool) == n:  # the first n reachable views, unless they are degenerate
-            poses = list(pool)
-            turn, second = motion_spread(poses)
-            if turn >= MIN_TURN_DEG and second >= MIN_SECOND_AXIS_DEG:
-                break
-        if len(pool) == _POOL_PER_POSE * n:
-            break
-    if n < len(pool):  # the first n were degenerate: the n of the larger pool that turn most
-        poses = _most_spread(pool, n)
-        turn, second = motion_spread(poses)
-    if len(pool) < n:
-        raise UnsafeTargetError(
-            f"{arm_name} reaches only {len(pool)} of {n} views of the marker: move the marker nearer the arm"
-        )
-    poses = _best_three_first(poses)
-    if turn < MIN_TURN_DEG:
-        raise ArmstrongError(
-            f"the {n} views {arm_name} can reach turn the camera by {turn:.1f} deg (RMS) between each other, "
-            f"under the {MIN_TURN_DEG:g} AX = XB needs to find the mount. Allow more tilt (max_tilt_deg) or put "
-            "the marker where the arm can look at it from several sides"
-        )
-    if second < MIN_SECOND_AXIS_DEG:
-        raise ArmstrongError(
-            f"the views {arm_name} can reach all turn the camera about nearly one axis (by {second:.1f} deg RMS "
-            f"about any other, at least {MIN_SECOND_AXIS_DEG:g} are needed): AX = XB cannot find the mount's "
-            "offset along it. Tilt the camera in two directions: allow more tilt (max_tilt_deg) or put the "
-            "marker where the arm can look at it from several sides"
-        )
-    return poses
-
-
-@dataclass
-class Samples:
-    """Calibration data of one session, and its truth (mm, pixels).
-
-    ``corners_px[i]`` is (k, 4, 2): the k detections' corners at pose i. ``noise_px`` is the
-    frame-to-frame corner noise and ``bias_px`` the per-pose bias (every frame of a pose shares
-    it), 1 sigma per coordinate, where known (synthetic samples).
-    """
-
-    T_base_ee: list[np.ndarray]
-    T_camera_marker: list[np.ndarray]
-    corners_px: list[np.ndarray]
-    intrinsics: Intrinsics
-    marker_size_mm: float
-    T_ee_camera_true: np.ndarray
-    T_base_marker_true: np.ndarray
-    noise_px: float
-    bias_px: float = 0.0
 
 
 def _detections(clean: np.ndarray, noise_px: float, bias_px: float, k: int, rng: np.random.Generator) -> np.ndarray:

@@ -17,7 +17,7 @@ import numpy as np
 from armstrong.markers.tag import T_EE_TAG, WORKSHOP_TAG, mount_for_seed
 from armstrong.settings import seed_from
 from armstrong.sim.faults import SimErrors
-from armstrong.transforms import make_transform, rot_x, rot_y, rot_z
+from armstrong.transforms import look_at, make_transform, rot_x, rot_y, rot_z
 
 # The tag and its mount are the kit's physical parts (armstrong.markers.tag); the rig uses them as they are.
 TAG_FAMILY = WORKSHOP_TAG.family
@@ -122,26 +122,6 @@ def seed_label(seed: str) -> str:
     """
     number = seed_from(seed)
     return seed if seed == str(number) else f"{seed} (rig {number})"
-
-
-def look_at(camera_position_mm: np.ndarray, target_mm: np.ndarray, roll_deg: float = 0.0) -> np.ndarray:
-    """``T_base_camera`` of an optical frame (x right, y down, z forward) at a point, aimed at another.
-
-    Examples
-    --------
-    >>> T = look_at(np.array([0.0, 0, 500]), np.array([0.0, 1, 0]))
-    >>> np.round(T[:3, 2], 3) + 0.0   # the optical axis points (almost straight) down
-    array([ 0.   ,  0.002, -1.   ])
-    """
-    z = target_mm - camera_position_mm
-    z = z / np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x = x / np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.column_stack([x, y, z])
-    c, s = np.cos(np.deg2rad(roll_deg)), np.sin(np.deg2rad(roll_deg))
-    R = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return make_transform(R, camera_position_mm)
 
 
 #: Objects on every rig (their places vary a little with the seed): name, shape, BGR, size.

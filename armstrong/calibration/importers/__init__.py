@@ -1,4 +1,4 @@
-"""Calibration data from other tools, as the kit's eye-in-hand :class:`~armstrong.sim.eye_in_hand.Samples`.
+"""Calibration data from other tools, as the kit's eye-in-hand :class:`~armstrong.calibration.eye_in_hand.Samples`.
 
 - :mod:`~armstrong.calibration.importers.visp`: ViSP's hand-eye folders (``--format visp``);
 - :mod:`~armstrong.calibration.importers.opencv`: the text files of OpenCV's
@@ -19,11 +19,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from armstrong.calibration.eye_in_hand.samples import Samples
 from armstrong.camera import Intrinsics, project_points
 from armstrong.markers.pose import marker_corners_mm
 from armstrong.transforms import as_transform, invert, make_transform, transform_points
@@ -108,8 +108,8 @@ def eye_to_hand_as_eye_in_hand(T_base_ee: Sequence[ArrayLike]) -> list[np.ndarra
     return [invert(as_transform(T, f"T_base_ee[{i}]")) for i, T in enumerate(T_base_ee)]
 
 
-def virtual_samples(data: Imported) -> Any:
-    """The eye-in-hand :class:`~armstrong.sim.eye_in_hand.Samples` of ``data``: one virtual square per view.
+def virtual_samples(data: Imported) -> Samples:
+    """The eye-in-hand :class:`~armstrong.calibration.eye_in_hand.Samples` of ``data``: one virtual square per view.
 
     Each view's ``T_camera_target`` places a square of ``target_size_mm`` (centred on
     ``target_centre_mm``, in the target's plane); its four corners, projected pinhole, are the view's
@@ -124,15 +124,12 @@ def virtual_samples(data: Imported) -> Any:
     >>> virtual_samples(data).corners_px[0].shape
     (1, 4, 2)
     """
-    from armstrong.sim.eye_in_hand import Samples
-
     intrinsics = pinhole(data.intrinsics)
     square = marker_corners_mm(data.target_size_mm)
     markers = [centred(C, data.target_centre_mm) for C in data.T_camera_target]
     corners = [project_points(intrinsics, transform_points(C, square))[None] for C in markers]
     E = list(data.T_base_ee) if data.configuration == "eye_in_hand" else eye_to_hand_as_eye_in_hand(data.T_base_ee)
-    nan = np.full((4, 4), np.nan)
-    return Samples(E, markers, corners, intrinsics, data.target_size_mm, nan, nan, float("nan"))
+    return Samples(E, markers, corners, intrinsics, data.target_size_mm)
 
 
 def centred(T_camera_target: ArrayLike, centre_mm: ArrayLike) -> np.ndarray:
