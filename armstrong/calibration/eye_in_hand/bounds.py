@@ -128,6 +128,7 @@ def bounds(
 
     Examples
     --------
+    >>> from armstrong.calibration.eye_in_hand import refine
     >>> from armstrong.sim.eye_in_hand import synthetic_samples
     >>> s = synthetic_samples(10, noise_px=0.3, bias_px=0.1, detections_per_pose=4, seed=1)
     >>> X, M = refine(s)
