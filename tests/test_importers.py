@@ -165,6 +165,18 @@ def test_a_visp_eye_in_hand_folder_calibrates_to_the_truth_it_was_made_from(tmp_
     assert Path(report["files"]["calibration"]).is_file()
 
 
+def test_another_tool_s_folder_calibrates_before_notebook_09_s_exercise_is_written(tmp_path, monkeypatch):
+    # A student's bundle: the exercises are their own stubs. The three-pose method is one estimate
+    # among nine; its stub must not stop armstrong calibrate (it did: "implement
+    # solve_three_pose_eye_in_hand ... first").
+    folder = tmp_path / "data-eye-in-hand"
+    _write_visp_eye_in_hand(folder)
+    monkeypatch.setenv("ARMSTRONG_UTILS", "student")
+    report = calibrate_recording(folder, format="visp", eye_in_hand=True, out=tmp_path / "out/")
+    assert "three_pose" not in report["estimates"] and "least_squares" in report["estimates"]
+    assert pose_error(np.array(report["T_ee_camera"]), T_EE_CAMERA)[1] < 0.5
+
+
 def test_arm_pose_errors_are_named_and_the_pose_space_fit_with_the_jackknife_bound_used(tmp_path):
     folder = tmp_path / "noisy"
     _write_visp_eye_in_hand(folder, count=10, seed=4)

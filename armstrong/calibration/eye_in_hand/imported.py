@@ -16,7 +16,7 @@ import numpy as np
 from armstrong.calibration.eye_in_hand.bounds import cramer_rao_bound
 from armstrong.calibration.eye_in_hand.model import corner_noise_px
 from armstrong.calibration.eye_in_hand.samples import Samples
-from armstrong.calibration.eye_in_hand.solvers import METHODS, refine, solve
+from armstrong.calibration.eye_in_hand.solvers import refine, solve_all
 from armstrong.calibration.importers import Imported, eye_to_hand_as_eye_in_hand, pinhole, virtual_samples
 from armstrong.camera import project_points
 from armstrong.methods import axxb
@@ -54,7 +54,7 @@ def calibrate_imported(data: Imported, *, facts: dict[str, Any]) -> dict[str, An
     """
     samples = virtual_samples(data)
     X_refined, M_refined = refine(samples, apparent_scale=data.apparent_scale)
-    estimates = {name: solve(samples, name) for name in METHODS if name != "refined"}
+    estimates = solve_all(samples, skip=("refined",))  # three_pose: once notebook 09's exercise is written
     estimates["refined"] = X_refined
     noise_px = corner_noise_px(samples, X_refined, M_refined)
     at_estimate = cramer_rao_bound(samples, noise_px, 0.0, T_ee_camera=X_refined, T_base_marker=M_refined)
