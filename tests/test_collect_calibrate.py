@@ -12,7 +12,7 @@ import pytest
 
 import armstrong.sim as sim
 from armstrong.calibration import RecordingWriter, TagCamera, plan_poses, read_recording, rig_facts, sim_visibility
-from armstrong.errors import CalibrationFileError
+from armstrong.errors import ArmstrongError, CalibrationFileError
 from armstrong.exercises import load
 from armstrong.jobs.calibrate import calibrate_recording, format_report
 from armstrong.jobs.collect import collect
@@ -51,6 +51,18 @@ def test_collect_then_calibrate_on_the_simulator_lands_on_the_truth_and_resumes(
     assert again["saved"] == summary["saved"] and len(read_recording(folder).samples) == summary["saved"]
     with pytest.raises(Exception, match="resume"):
         collect(folder, samples=6, frames=2, seed=4, progress=False)
+
+
+def test_redetect_names_the_saved_image_in_which_the_tag_is_no_longer_found(tmp_path):
+    import cv2
+
+    folder = tmp_path / "session"
+    collect(folder, samples=4, frames=1, seed=5, progress=False)
+    rec = read_recording(folder)
+    path = folder / rec.images[rec.samples[1].index]["color"][0]
+    cv2.imwrite(str(path), np.full((720, 1280, 3), 128, np.uint8))  # an image the tag has left
+    with pytest.raises(ArmstrongError, match=path.name):
+        calibrate_recording(folder, utils="solutions", redetect=True)
 
 
 def _frames_from_lines(folder, kind):

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from armstrong.arm import check_target
-from armstrong.calibration.recording import Frame, RecordingWriter
+from armstrong.calibration.recording import Frame, Recording, RecordingWriter
 from armstrong.calibration.samples import Sample, SampleLog
 from armstrong.camera import Intrinsics, distort_pixels
 from armstrong.errors import ArmstrongError, CalibrationFileError, TagNotVisibleError, UnsafeTargetError
@@ -237,6 +237,57 @@ def collect_samples(
     if progress:
         _say(f"{len(writer.samples)} samples, {len(writer.skipped)} poses skipped, in {writer.path}")
     return writer.log()
+
+
+def redetect_tags(recording: Recording) -> None:
+    """Find the tag again in every saved colour image of an eye-to-hand ``recording``, in place.
+
+    Each pose's frames get the new detections, and its sample the first frame's (as collection
+    makes it). A frame without an image keeps its saved detection, and a pose without images is
+    kept as saved: use it after changing the detector's settings (``armstrong calibrate --redetect``).
+
+    Raises
+    ------
+    TagNotVisibleError
+        A saved image in which the tag is no longer found (which image it is).
+    """
+    from dataclasses import replace
+
+    from armstrong.markers.apriltag import find_tag
+
+    header = recording.header
+    for n, sample in enumerate(recording.samples):
+        paths = recording.images.get(sample.index, {}).get("color", [])
+        frames = recording.frames.get(sample.index, [])
+        first = None
+        for k, frame in enumerate(frames):
+            if k >= len(paths) or not paths[k]:
+                continue
+            image = recording.load_color(sample.index, k)
+            try:
+                found = find_tag(
+                    image, recording.intrinsics, header["tag_size_mm"], header["tag_id"], header["tag_family"]
+                )
+            except TagNotVisibleError as error:
+                raise TagNotVisibleError(f"{paths[k]}: {error}") from None
+            tag = DetectedTag(found)
+            frames[k] = {
+                **frame,
+                "corners_px": tag.corners_px.tolist(),
+                "pose_R": np.asarray(tag.pose_R).tolist(),
+                "pose_t_m": tag.pose_t.reshape(3).tolist(),
+            }
+            first = tag if k == 0 else first
+        if first is not None:
+            recording.samples[n] = replace(
+                sample,
+                pose_R=first.pose_R,
+                pose_t_m=first.pose_t.reshape(3),
+                corners_px=first.corners_px,
+                center_px=first.center_px,
+                decision_margin=first.decision_margin,
+                pose_err=first.pose_err,
+            )
 
 
 def rig_facts(dobot: Any, pipeline: Any) -> dict[str, Any]:

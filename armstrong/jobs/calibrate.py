@@ -103,7 +103,9 @@ def calibrate_recording(
         _agree(recording.configuration, eye_in_hand, folder)
         if recording.configuration == "eye_to_hand":
             if redetect:
-                _redetect(recording)
+                from armstrong.calibration.collect import redetect_tags
+
+                redetect_tags(recording)
             report = _eye_to_hand_recording(recording, utils)
         else:
             report = _eye_in_hand_recording(recording)
@@ -203,48 +205,6 @@ def _eye_to_hand_recording(recording: Any, utils: Any) -> dict[str, Any]:
         "reprojection_px": result.reprojection_px,
         "facts": result.facts,
     }
-
-
-def _redetect(recording: Any) -> None:
-    """Find the tag again in every saved colour image: each pose's frames, and its sample from the first.
-
-    A frame without an image keeps its saved detection (a pose without images is kept as saved).
-    """
-    from dataclasses import replace
-
-    from armstrong.calibration.collect import DetectedTag
-    from armstrong.markers.apriltag import find_tag
-
-    header = recording.header
-    for n, sample in enumerate(recording.samples):
-        paths = recording.images.get(sample.index, {}).get("color", [])
-        frames = recording.frames.get(sample.index, [])
-        first = None
-        for k, frame in enumerate(frames):
-            if k >= len(paths) or not paths[k]:
-                continue
-            image = recording.load_color(sample.index, k)
-            tag = DetectedTag(
-                find_tag(image, recording.intrinsics, header["tag_size_mm"], header["tag_id"], header["tag_family"])
-            )
-            frames[k] = {
-                **frame,
-                "corners_px": tag.corners_px.tolist(),
-                "pose_R": np.asarray(tag.pose_R).tolist(),
-                "pose_t_m": tag.pose_t.reshape(3).tolist(),
-            }
-            first = tag if k == 0 else first
-        if first is not None:
-            tag = first
-            recording.samples[n] = replace(
-                sample,
-                pose_R=tag.pose_R,
-                pose_t_m=tag.pose_t.reshape(3),
-                corners_px=tag.corners_px,
-                center_px=tag.center_px,
-                decision_margin=tag.decision_margin,
-                pose_err=tag.pose_err,
-            )
 
 
 def _eye_in_hand_recording(recording: Any) -> dict[str, Any]:
