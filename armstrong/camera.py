@@ -9,7 +9,7 @@ Markers (AprilTag now) are found in :mod:`armstrong.markers`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -122,6 +122,17 @@ class Intrinsics:
     def distorted(self) -> bool:
         """Whether the lens model moves any pixel: nonzero coefficients, or a fisheye (``theta != tan(theta)``)."""
         return self.model == "kannala_brandt4" or (self.model != "none" and any(c != 0.0 for c in self.coeffs))
+
+    @property
+    def pinhole(self) -> Intrinsics:
+        """The same camera without its lens model: what undistorted pixels (the detectors' corners) are in.
+
+        Examples
+        --------
+        >>> Intrinsics(640, 480, 600.0, 600.0, 320.0, 240.0, (0.1, 0, 0, 0, 0)).pinhole.distorted
+        False
+        """
+        return replace(self, coeffs=(0.0,) * 5, model="none")
 
     @property
     def camera_params(self) -> tuple[float, float, float, float]:

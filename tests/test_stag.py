@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from armstrong.calibration.eye_in_hand import view_poses
-from armstrong.camera import project_points
+from armstrong.camera import distort_pixels, project_points
 from armstrong.errors import ImageError, TagNotVisibleError
 from armstrong.markers import stag
 from armstrong.markers.pose import MarkerSpec, marker_corners_mm
@@ -105,3 +105,34 @@ def test_depth_is_the_table_and_none_inside_the_d405_minimum_range():
     world.arm.send_coords([x, y, 100.0, rx, ry, rz], 30)  # camera about 45 mm above the table
     _, near = world.camera.render()
     assert np.count_nonzero(near) < 0.01 * near.size
+
+
+@pytest.mark.parametrize("kind", ["stag", "apriltag"])
+def test_through_a_d405_lens_the_corners_are_kept_undistorted_and_the_pose_is_the_pinhole_one(kind):
+    # A real D405 reports its colour lens (inverse Brown-Conrady); the eye-in-hand refinement projects
+    # pinhole. So the detections must come undistorted (as AprilTag's always did) and the pose from them
+    # must not undo the lens a second time. Views tilted so the marker sits off-centre, where the lens
+    # moves the corners by a pixel or more.
+    from armstrong.calibration.eye_in_hand import detect_marker, measure_marker
+    from armstrong.transforms import invert, make_transform, rot_x
+
+    world = EyeInHandWorld(3, marker=kind)
+    world.errors = dataclasses.replace(world.errors, lens=True)
+    intr = world.camera.intrinsics()
+    assert intr.model == "inverse_brown_conrady" and intr.distorted
+    X = world.rig.T_ee_camera
+    poses = view_poses(4, world.rig.T_base_marker, seed=3, T_ee_camera=X, plan=world.arm.plan_coords)
+    lens_moves, errors = [], []
+    for T_base_ee in poses:
+        tilted = T_base_ee @ X @ make_transform(rot_x(0.3)) @ invert(X)  # the marker ~120 px off the centre
+        world.arm.send_coords(coords_from_transform(tilted), 50)
+        T_true, uv_true = _true_corners(world)
+        color = world.camera.render()[0]
+        corners = detect_marker(color, intr, world.rig.marker)
+        errors.append(np.abs(corners - uv_true).max())
+        lens_moves.append(np.abs(distort_pixels(intr, uv_true) - uv_true).max())
+        T_camera_marker, _ = measure_marker(lambda c=color: c, intr, world.rig.marker, frames=1)
+        rotation_deg, translation_mm = pose_error(T_camera_marker, T_true)
+        assert rotation_deg < 1.5 and translation_mm < 1.5, (rotation_deg, translation_mm)
+    assert max(lens_moves) > 1.0, lens_moves  # the lens matters here ...
+    assert max(errors) < 0.6, errors  # ... and the corners are where a pinhole camera sees them

@@ -18,7 +18,7 @@ from importlib import resources
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armstrong.camera import Intrinsics
+from armstrong.camera import Intrinsics, undistort_pixels
 from armstrong.errors import ImageError, TagNotVisibleError
 from armstrong.markers.pose import pose_from_corners
 
@@ -152,7 +152,9 @@ class MarkerDetection:
     marker_id : int
     corners_px : numpy.ndarray, shape (4, 2)
         The black square's corners ``(u, v)``: top-left, top-right, bottom-right, bottom-left
-        as seen on the marker's face (the order of :func:`armstrong.markers.pose.marker_corners_mm`).
+        as seen on the marker's face (the order of :func:`armstrong.markers.pose.marker_corners_mm`),
+        in undistorted (pinhole) pixels on a stream with a lens, as
+        :func:`armstrong.camera.project_points` gives them.
     T_camera_marker : numpy.ndarray, shape (4, 4)
         The marker's pose in the camera frame, mm (solvePnP on the corners).
     """
@@ -194,9 +196,12 @@ def detect_stags(
     found = []
     for quad, marker_id in zip(corners, np.asarray(ids).reshape(-1), strict=True):
         # stag-python's corners already follow the kit's pixel convention (pixel centres at integers)
-        # and its order (top-left, top-right, bottom-right, bottom-left as seen on the face).
-        uv = np.asarray(quad, dtype=float).reshape(4, 2)
-        found.append(MarkerDetection(int(marker_id), uv, pose_from_corners(uv, size_mm, intrinsics)))
+        # and its order (top-left, top-right, bottom-right, bottom-left as seen on the face). They are
+        # found in the raw image; on a stream with a lens (a real D405's colour) they are kept
+        # undistorted, as AprilTag's are, so that every model of the kit projects pinhole.
+        uv = undistort_pixels(intrinsics, np.asarray(quad, dtype=float).reshape(4, 2))
+        if np.all(np.isfinite(uv)):
+            found.append(MarkerDetection(int(marker_id), uv, pose_from_corners(uv, size_mm, intrinsics.pinhole)))
     return found
 
 

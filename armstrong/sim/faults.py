@@ -505,7 +505,9 @@ class EyeInHandErrors:
     against the reported ones (the stationary camera's ranges, :data:`FAULTS`); ``blur`` its
     extra blur (px) and as many times the sensor noise; ``joint_offsets`` the six joints' zero
     offsets (deg, the arm's absolute accuracy); ``joint_sigma`` each joint's stop error per move
-    (deg, 1 sigma: the arm's repeatability).
+    (deg, 1 sigma: the arm's repeatability); ``lens`` whether the flange camera reports and
+    renders with the D405-like lens (:data:`armstrong.camera.D405_LIKE_COEFFS`, model
+    ``inverse_brown_conrady``), as a real D405's colour stream always reports one.
 
     Examples
     --------
@@ -522,6 +524,7 @@ class EyeInHandErrors:
     blur: float = 0.0
     joint_offsets: tuple[float, ...] = (0.0,) * 6
     joint_sigma: float = 0.0
+    lens: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready: every error by name (fractions, px, deg) and the profile."""
@@ -536,8 +539,8 @@ def resolve_eye_in_hand(seed: int = 0, profile: str | None = None) -> EyeInHandE
 
     ``realistic`` draws the camera's intrinsics errors as the stationary rig's (ViSP's factory
     against calibrated figures), a blur of 1-1.5 times :data:`FLANGE_BLUR_PX`, the joints' zero
-    offsets within :data:`MYCOBOT_ZERO_DEG` and the stop error :data:`MYCOBOT_JOINT_SIGMA_DEG`;
-    ``ideal`` none of them.
+    offsets within :data:`MYCOBOT_ZERO_DEG`, the stop error :data:`MYCOBOT_JOINT_SIGMA_DEG` and the
+    D405's lens (reported exactly, as the stationary rig's); ``ideal`` none of them.
     """
     name = settings.SIM_PROFILE.get(profile)
     if name != "realistic":
@@ -552,4 +555,5 @@ def resolve_eye_in_hand(seed: int = 0, profile: str | None = None) -> EyeInHandE
         blur=FLANGE_BLUR_PX * float(rng.uniform(1.0, 1.5)),
         joint_offsets=tuple(float(v) for v in rng.uniform(-MYCOBOT_ZERO_DEG, MYCOBOT_ZERO_DEG, 6)),
         joint_sigma=MYCOBOT_JOINT_SIGMA_DEG,
+        lens=True,
     )

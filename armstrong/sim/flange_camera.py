@@ -16,12 +16,13 @@ do on the stationary one.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
-from armstrong.camera import D405_INTRINSICS, Intrinsics
+from armstrong.camera import D405_INTRINSICS, D405_LIKE_LENS, Intrinsics, undistort_pixels
 from armstrong.errors import ImageError
 from armstrong.sim.faults import true_intrinsics
 from armstrong.sim.render import DEPTH_UNITS_M, depth_sigma_mm
@@ -78,15 +79,22 @@ def _texture(kind: str, marker_id: int, library_hd: int, family: str, pixels: in
 
 @lru_cache(maxsize=4)
 def _rays(intr: Intrinsics) -> np.ndarray:
-    """(H*s, W*s, 2) float32: each sample's ray (x/z, y/z) in the camera frame, distortion undone."""
+    """(H*s, W*s, 2) float32: each sample's ray (x/z, y/z) in the camera frame, distortion undone.
+
+    The lens is undone by the kit's inverse of librealsense's projection
+    (:func:`armstrong.camera.undistort_pixels`, every model); NaN where a pixel sees no ray.
+    """
     import cv2
 
     s = _SUPERSAMPLE
     u = (np.arange(intr.width * s) + 0.5) / s - 0.5
     v = (np.arange(intr.height * s) + 0.5) / s - 0.5
-    uv = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 1, 2)
-    xy = cv2.undistortPoints(uv, intr.K, np.asarray(intr.coeffs, float)).reshape(intr.height * s, intr.width * s, 2)
-    return xy.astype(np.float32)
+    uv = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2)
+    if intr.distorted:
+        xy = (undistort_pixels(intr, uv) - [intr.ppx, intr.ppy]) / [intr.fx, intr.fy]
+    else:  # a pinhole stream: OpenCV's division, the bits every ideal-rig figure was measured on
+        xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), intr.K, None)
+    return xy.reshape(intr.height * s, intr.width * s, 2).astype(np.float32)
 
 
 @lru_cache(maxsize=4)
@@ -121,12 +129,19 @@ class FlangeCamera:
         self._banks: dict = {}
 
     def intrinsics(self, width: int = 640, height: int = 480) -> Intrinsics:
-        """The D405's colour (and aligned depth) intrinsics at a resolution."""
+        """The D405's colour (and aligned depth) intrinsics at a resolution.
+
+        On a rig with a lens (the realistic profile) they carry the D405-like coefficients with the
+        model ``inverse_brown_conrady``, as a real D405 reports them (the stationary camera's lens).
+        """
         try:
-            return D405_INTRINSICS[(int(width), int(height))]
+            nominal = D405_INTRINSICS[(int(width), int(height))]
         except KeyError:
             sizes = ", ".join(f"{w}x{h}" for w, h in D405_INTRINSICS)
             raise ImageError(f"the simulated D405 streams at {sizes}, not {width}x{height}") from None
+        if not getattr(getattr(self.world, "errors", None), "lens", False):
+            return nominal
+        return replace(nominal, coeffs=D405_LIKE_LENS["inverse_brown_conrady"], model="inverse_brown_conrady")
 
     def true_intrinsics(self, width: int = 640, height: int = 480) -> Intrinsics:
         """What the flange camera's optics really are: the reported intrinsics off by the rig's errors."""

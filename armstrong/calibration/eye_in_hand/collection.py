@@ -55,7 +55,8 @@ def measure_marker(grab: Any, intrinsics: Intrinsics, marker: Any, frames: int =
             "whole, from 10 to 30 cm, not too obliquely"
         )
     corners = np.array(seen)
-    return pose_from_corners(corners.mean(axis=0), marker.size_mm, intrinsics), corners
+    # the detectors keep corners undistorted (pinhole pixels): the pose is the pinhole camera's
+    return pose_from_corners(corners.mean(axis=0), marker.size_mm, intrinsics.pinhole), corners
 
 
 def collect(

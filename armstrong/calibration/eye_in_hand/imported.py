@@ -17,7 +17,7 @@ from armstrong.calibration.eye_in_hand.bounds import cramer_rao_bound
 from armstrong.calibration.eye_in_hand.model import corner_noise_px
 from armstrong.calibration.eye_in_hand.samples import Samples
 from armstrong.calibration.eye_in_hand.solvers import refine, solve_all
-from armstrong.calibration.importers import Imported, eye_to_hand_as_eye_in_hand, pinhole, virtual_samples
+from armstrong.calibration.importers import Imported, eye_to_hand_as_eye_in_hand, virtual_samples
 from armstrong.camera import project_points
 from armstrong.methods import axxb
 from armstrong.transforms import axis_angle_from_rotation, invert, make_transform, pose_error, transform_points
@@ -126,7 +126,7 @@ def corner_residual_px(data: Any, X: np.ndarray, M_centred: np.ndarray) -> float
     E = data.T_base_ee if data.configuration == "eye_in_hand" else eye_to_hand_as_eye_in_hand(data.T_base_ee)
     squares = []
     for T, uv in zip(E, data.corners_px, strict=True):
-        predicted = project_points(pinhole(data.intrinsics), transform_points(invert(T @ X) @ M, data.target_points_mm))
+        predicted = project_points(data.intrinsics.pinhole, transform_points(invert(T @ X) @ M, data.target_points_mm))
         squares.append(np.sum((predicted - uv) ** 2, axis=1))
     return float(np.sqrt(np.mean(np.concatenate(squares))))
 

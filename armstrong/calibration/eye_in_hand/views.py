@@ -105,7 +105,7 @@ def recording_views(recording: Any) -> tuple[Samples, Imported]:
     for view in recording.views:
         corners = recording.frame_corners(int(view["index"]))
         E.append(np.asarray(view["T_base_ee"], dtype=float))
-        C.append(pose_from_corners(corners.mean(axis=0), size, intrinsics))
+        C.append(pose_from_corners(corners.mean(axis=0), size, intrinsics.pinhole))  # corners are kept undistorted
         frames.append(corners)
         seen.append(corners.mean(axis=0))
         rms.append(reprojection_rms_px(C[-1], seen[-1], size, intrinsics))

@@ -28,7 +28,7 @@ from armstrong.camera import Intrinsics, project_points
 from armstrong.markers.pose import marker_corners_mm
 from armstrong.transforms import as_transform, invert, make_transform, transform_points
 
-__all__ = ["Imported", "virtual_samples", "eye_to_hand_as_eye_in_hand", "pinhole", "centred"]
+__all__ = ["Imported", "virtual_samples", "eye_to_hand_as_eye_in_hand", "centred"]
 
 
 @dataclass
@@ -84,18 +84,6 @@ class Imported:
     apparent_scale: bool = False
 
 
-def pinhole(intrinsics: Intrinsics) -> Intrinsics:
-    """The same camera without its lens model (the eye-in-hand refinement projects pinhole).
-
-    Examples
-    --------
-    >>> pinhole(Intrinsics(640, 480, 600.0, 600.0, 320.0, 240.0, (0.1, 0, 0, 0, 0))).distorted
-    False
-    """
-    i = intrinsics
-    return Intrinsics(i.width, i.height, i.fx, i.fy, i.ppx, i.ppy, (0.0,) * 5, "none")
-
-
 def eye_to_hand_as_eye_in_hand(T_base_ee: Sequence[ArrayLike]) -> list[np.ndarray]:
     """The arm's poses inverted: eye-to-hand data then solve as eye-in-hand for ``X = T_base_camera``.
 
@@ -124,7 +112,7 @@ def virtual_samples(data: Imported) -> Samples:
     >>> virtual_samples(data).corners_px[0].shape
     (1, 4, 2)
     """
-    intrinsics = pinhole(data.intrinsics)
+    intrinsics = data.intrinsics.pinhole
     square = marker_corners_mm(data.target_size_mm)
     markers = [centred(C, data.target_centre_mm) for C in data.T_camera_target]
     corners = [project_points(intrinsics, transform_points(C, square))[None] for C in markers]

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from armstrong.calibration.importers import Imported, pinhole
+from armstrong.calibration.importers import Imported
 from armstrong.camera import Intrinsics, undistort_pixels
 from armstrong.errors import CalibrationFileError, ImageError
 from armstrong.transforms import make_transform, rotation_from_axis_angle
@@ -330,7 +330,7 @@ def _read_tag_views(folder, numbers, images, poses, intrinsics, target) -> Impor
         if not mine:
             continue
         uv = max(mine, key=lambda d: d.decision_margin).corners_px[[3, 2, 1, 0]]  # to marker_corners_mm's order
-        T, error = _pose_and_rms(marker_corners_mm(size), uv, pinhole(intrinsics))  # detect_tags undistorts
+        T, error = _pose_and_rms(marker_corners_mm(size), uv, intrinsics.pinhole)  # detect_tags undistorts
         E.append(read_pose_vector(poses[n]))
         C.append(T)
         rms.append(error)
