@@ -100,7 +100,16 @@ def run(trials: int, noises: list[float]) -> bool:
 #: The coverage table's rows: synthetic corners, then rendered sessions on each profile.
 ROWS = ("synthetic", "ideal", "realistic")
 #: What a rendered session depends on: a change to any of these makes the cached sessions stale.
-_SIM_SOURCES = ("sim/eye_in_hand.py", "sim/flange_camera.py", "sim/mycobot_arm.py", "sim/faults.py", "markers/stag.py")
+_SIM_SOURCES = (
+    "sim/eye_in_hand.py",
+    "sim/flange_camera.py",
+    "sim/mycobot_arm.py",
+    "sim/faults.py",
+    "markers/stag.py",
+    "camera.py",
+    "calibration/eye_in_hand/planning.py",
+    "calibration/eye_in_hand/collection.py",
+)
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
