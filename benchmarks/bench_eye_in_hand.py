@@ -134,7 +134,9 @@ def chance_outside(n: int, p: float = 0.95, low: float = 0.90, high: float = 0.9
 def _cache_key() -> str:
     import hashlib
 
-    root = os.path.dirname(os.path.dirname(os.path.abspath(eih.__file__)))
+    import armstrong
+
+    root = os.path.dirname(os.path.abspath(armstrong.__file__))
     digest = hashlib.sha256()
     for name in _SIM_SOURCES:
         with open(os.path.join(root, name), "rb") as f:
