@@ -1,4 +1,4 @@
-"""Calibration data from other tools, as the kit's eye-in-hand :class:`~armstrong.sim.eye_in_hand.Samples`.
+"""Calibration data from other tools, as the kit's eye-in-hand :class:`~armstrong.calibration.eye_in_hand.Samples`.
 
 - :mod:`~armstrong.calibration.importers.visp`: ViSP's hand-eye folders (``--format visp``);
 - :mod:`~armstrong.calibration.importers.opencv`: the text files of OpenCV's
@@ -19,16 +19,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from armstrong.calibration.eye_in_hand.samples import Samples
 from armstrong.camera import Intrinsics, project_points
 from armstrong.markers.pose import marker_corners_mm
 from armstrong.transforms import as_transform, invert, make_transform, transform_points
 
-__all__ = ["Imported", "virtual_samples", "eye_to_hand_as_eye_in_hand", "pinhole", "centred"]
+__all__ = ["Imported", "virtual_samples", "eye_to_hand_as_eye_in_hand", "centred"]
 
 
 @dataclass
@@ -84,18 +84,6 @@ class Imported:
     apparent_scale: bool = False
 
 
-def pinhole(intrinsics: Intrinsics) -> Intrinsics:
-    """The same camera without its lens model (the eye-in-hand refinement projects pinhole).
-
-    Examples
-    --------
-    >>> pinhole(Intrinsics(640, 480, 600.0, 600.0, 320.0, 240.0, (0.1, 0, 0, 0, 0))).distorted
-    False
-    """
-    i = intrinsics
-    return Intrinsics(i.width, i.height, i.fx, i.fy, i.ppx, i.ppy, (0.0,) * 5, "none")
-
-
 def eye_to_hand_as_eye_in_hand(T_base_ee: Sequence[ArrayLike]) -> list[np.ndarray]:
     """The arm's poses inverted: eye-to-hand data then solve as eye-in-hand for ``X = T_base_camera``.
 
@@ -108,8 +96,8 @@ def eye_to_hand_as_eye_in_hand(T_base_ee: Sequence[ArrayLike]) -> list[np.ndarra
     return [invert(as_transform(T, f"T_base_ee[{i}]")) for i, T in enumerate(T_base_ee)]
 
 
-def virtual_samples(data: Imported) -> Any:
-    """The eye-in-hand :class:`~armstrong.sim.eye_in_hand.Samples` of ``data``: one virtual square per view.
+def virtual_samples(data: Imported) -> Samples:
+    """The eye-in-hand :class:`~armstrong.calibration.eye_in_hand.Samples` of ``data``: one virtual square per view.
 
     Each view's ``T_camera_target`` places a square of ``target_size_mm`` (centred on
     ``target_centre_mm``, in the target's plane); its four corners, projected pinhole, are the view's
@@ -124,15 +112,12 @@ def virtual_samples(data: Imported) -> Any:
     >>> virtual_samples(data).corners_px[0].shape
     (1, 4, 2)
     """
-    from armstrong.sim.eye_in_hand import Samples
-
-    intrinsics = pinhole(data.intrinsics)
+    intrinsics = data.intrinsics.pinhole
     square = marker_corners_mm(data.target_size_mm)
     markers = [centred(C, data.target_centre_mm) for C in data.T_camera_target]
     corners = [project_points(intrinsics, transform_points(C, square))[None] for C in markers]
     E = list(data.T_base_ee) if data.configuration == "eye_in_hand" else eye_to_hand_as_eye_in_hand(data.T_base_ee)
-    nan = np.full((4, 4), np.nan)
-    return Samples(E, markers, corners, intrinsics, data.target_size_mm, nan, nan, float("nan"))
+    return Samples(E, markers, corners, intrinsics, data.target_size_mm)
 
 
 def centred(T_camera_target: ArrayLike, centre_mm: ArrayLike) -> np.ndarray:
