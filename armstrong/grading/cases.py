@@ -17,9 +17,11 @@ the fly by :mod:`armstrong.grading.publish`. The hidden tests are in
 
 from __future__ import annotations
 
+import binascii
 import functools
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,7 +57,38 @@ class Case:
         >>> Case("c", "rotation_z", (90.0,)).wire
         '[{"t": "float", "v": 90.0}]'
         """
-        return json.dumps([encode_input(a, packed=True) for a in self.args])
+        return "[" + ", ".join(packed_json(a) for a in self.args) + "]"
+
+
+def packed_json(value: Any) -> str:
+    """``json.dumps(encode_input(value, packed=True))``, the same text, written directly (a third of the cost).
+
+    Examples
+    --------
+    >>> packed_json((2, {"x": 1, "y": 2, "z": 3, "r": 4}))
+    '{"t": "list", "v": [{"t": "float", "v": 2.0}, {"t": "pose", "v": [1.0, 2.0, 3.0, 4.0]}]}'
+    """
+    if isinstance(value, dict) and set(value) == {"x", "y", "z", "r"}:
+        return '{"t": "pose", "v": [' + ", ".join(_number(value[k]) for k in "xyzr") + "]}"
+    if isinstance(value, (int, float)):
+        return '{"t": "float", "v": ' + _number(value) + "}"
+    if isinstance(value, tuple):
+        return '{"t": "list", "v": [' + ", ".join(packed_json(v) for v in value) + "]}"
+    if isinstance(value, dict):  # a scripted rig: its description as JSON writes it
+        return json.dumps(encode_input(value, packed=True))
+    array = np.asarray(value, dtype=float)
+    data = binascii.b2a_base64(array.astype("<f8").tobytes(), newline=False).decode()
+    return '{"t": "f64", "v": "' + data + '", "s": [' + ", ".join(str(n) for n in array.shape) + "]}"
+
+
+def _number(value: Any) -> str:
+    """A number as ``json.dumps`` writes a float (``NaN`` and ``Infinity`` for the non-finite)."""
+    number = float(value)
+    if number != number:
+        return "NaN"
+    if number in (math.inf, -math.inf):
+        return "Infinity" if number > 0 else "-Infinity"
+    return float.__repr__(number)
 
 
 @dataclass

@@ -14,7 +14,7 @@ import numpy as np
 
 from armstrong.grading.cases import Case, Test, public_tests, seed_for
 from armstrong.grading.diagnose import Expected
-from armstrong.grading.publish import SHARES, expect, points, reference_stamp
+from armstrong.grading.publish import SHARES, expect, points, reference, reference_stamp
 from armstrong.grading.records import Record, load_records
 
 
@@ -78,6 +78,7 @@ def random_tests(student_id: str) -> list[Test]:
     from armstrong.markers.tag import mounts_in_use
 
     mount = student_mount(student_id)
+    drawing = mounts_in_use()[mount]
     tests = []
     for record in load_records().values():
         if record.random is None:
@@ -92,7 +93,7 @@ def random_tests(student_id: str) -> list[Test]:
             time_limit_s=record.time_limit_s,
         )
         on_rig = mount if any(e.mount for e in record.edge) else ""  # only its expected values need the rig
-        with on_mount(mounts_in_use()[mount]):
+        with on_mount(drawing):
             random.cases = [
                 Case(
                     f"{name}/random/{i}",
@@ -157,12 +158,17 @@ def expected_values(tests: list[Test]) -> dict[str, Expected]:
     of the reference; only the random cases are computed for each student, and their
     mistakes' answers only for a student whose answer is wrong (``expect(..., deferred=True)``).
     """
+    from armstrong.markers.tag import mounts_in_use
+
     records, stamp = load_records(), reference_stamp()
+    module, drawings = reference(), mounts_in_use()  # once for all the cases
     found = {}
     for test in tests:
         for case in test.cases:
             if test.kind == "random":
-                found[case.id] = expect(records[case.exercise], case.args, case.mount, deferred=True)
+                found[case.id] = expect(
+                    records[case.exercise], case.args, case.mount, deferred=True, module=module, drawings=drawings
+                )
             else:  # the record's example the id names (a test holds only its rig's: not all, in order)
                 found[case.id] = _fixed_expected(stamp, case.exercise, test.kind, int(case.id.rsplit("/", 1)[1]))
     return found

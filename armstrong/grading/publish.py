@@ -62,12 +62,45 @@ def _forms(result: Any) -> list[Any]:
 _ON_RIG = threading.Lock()
 
 
-def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> Any:
+def received(value: Any) -> Any:
+    """An argument as a worker receives it: ``decode_input(encode_input(value, packed=True))``, without the text.
+
+    The same types and the same bits (an array as a fresh C-ordered float64 copy, a pose as
+    ``Pose``, a tuple as a list), at a fifth of the round trip's cost.
+
+    Examples
+    --------
+    >>> received(({"x": 1, "y": 2, "z": 3, "r": 90}, [1, 2]))[1]
+    array([1., 2.])
+    """
+    if isinstance(value, dict) and set(value) == {"x", "y", "z", "r"}:
+        from armstrong.arm import Pose
+
+        return Pose.from_xyzr(*(float(value[k]) for k in "xyzr"))
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, tuple):
+        return [received(v) for v in value]
+    if isinstance(value, dict) and "scripted_rig" in value:
+        return decode_input(encode_input(value))
+    return np.array(value, dtype=float, order="C")
+
+
+def reference_answer(
+    record: Record,
+    args: tuple[Any, ...],
+    mount: str = "",
+    *,
+    module: Any = None,
+    drawings: dict[str, np.ndarray] | None = None,
+) -> Any:
     """The reference's answer to ``record.name(*args)``; with ``mount``, on a rig carrying that mount.
 
     A student's ``get_gripper_to_tag`` returns their own rig's mount drawing, and their
     ``calibration_simplified`` calls it; so does the reference's, and on a rig with ``mount``
     (a name of :func:`armstrong.markers.tag.mounts_in_use`) it returns that rig's drawing.
+    ``module`` (default :func:`reference`) and ``drawings`` (default ``mounts_in_use()``) let
+    a caller with many cases look them up once.
 
     Examples
     --------
@@ -75,13 +108,13 @@ def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> 
     >>> reference_answer(load_records()["get_gripper_to_tag"], (), "half-turn")[:3, :3].diagonal()
     array([ 1., -1., -1.])
     """
-    live = [decode_input(encode_input(a, packed=True)) for a in args]  # what a worker receives
-    module = reference()
+    live = [received(a) for a in args]
+    module = reference() if module is None else module
     if not mount:
         return getattr(module, record.name)(*live)
     from armstrong.markers.tag import mounts_in_use
 
-    drawing = mounts_in_use()[mount]
+    drawing = (mounts_in_use() if drawings is None else drawings)[mount]
     with _ON_RIG:  # the reference is one module: one rig at a time
         own = module.get_gripper_to_tag
         module.get_gripper_to_tag = lambda: drawing.copy()
@@ -91,7 +124,15 @@ def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> 
             module.get_gripper_to_tag = own
 
 
-def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: bool = False) -> Expected:
+def expect(
+    record: Record,
+    args: tuple[Any, ...],
+    mount: str = "",
+    *,
+    deferred: bool = False,
+    module: Any = None,
+    drawings: dict[str, np.ndarray] | None = None,
+) -> Expected:
     """The reference's answer to ``record.name(*args)`` and each of the record's mistakes' answers.
 
     With ``mount`` (the case's rig, see :class:`~armstrong.grading.records.Example`) both are
@@ -99,7 +140,8 @@ def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: 
     :func:`~armstrong.grading.records.build.on_mount`). ``deferred`` leaves the mistakes'
     answers and the other accepted ones to be computed when a student's answer is not the
     reference's (:meth:`~armstrong.grading.diagnose.Expected.alternatives`): most are, and
-    those cost three times the reference's answer.
+    those cost three times the reference's answer. ``module`` and ``drawings`` are
+    :func:`reference_answer`'s.
 
     Examples
     --------
@@ -111,7 +153,7 @@ def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: 
     >>> later.mistakes, later.alternatives().mistakes[0][0]
     ([], 'transposed')
     """
-    value = as_value(record, reference_answer(record, args, mount))
+    value = as_value(record, reference_answer(record, args, mount, module=module, drawings=drawings))
     if deferred:  # by name: a record's functions do not pickle (a preparing process sends it)
         complete = functools.partial(_alternatives_of, record.name, args, mount, value)
         return Expected(record.returns, value, messages=_messages(record), keys=record.keys, complete=complete)

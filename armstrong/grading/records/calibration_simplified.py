@@ -36,10 +36,11 @@ def _rig(rng: np.random.Generator, count: int, T_ee_tag: np.ndarray | None = Non
         rot_z(rng.uniform(-0.6, 0.6)) @ rot_x(np.deg2rad(rng.uniform(115, 145))),
         [rng.uniform(150, 300), rng.uniform(250, 400), rng.uniform(300, 450)],
     )
+    T_camera_base = inverse(T_base_camera)
     poses, pose_Rs, pose_ts = [], [], []
     for _ in range(count):
         p = pose(rng.uniform(170, 290), rng.uniform(-90, 90), rng.uniform(0, 120), rng.uniform(-60, 60))
-        T_camera_tag = inverse(T_base_camera) @ T(Rz(p["r"]), xyz(p)) @ T_ee_tag
+        T_camera_tag = T_camera_base @ T(Rz(p["r"]), xyz(p)) @ T_ee_tag
         poses.append(p)
         # A rough detector (1-2.5 deg, ~2 mm): enough spread that averaging the matrices
         # entry by entry, or using one sample, shows.

@@ -9,7 +9,8 @@ and every pixel's depth differs, so reading ``[u, v]`` instead of ``[v, u]`` sho
 import numpy as np
 
 from armstrong.grading.records import Example, Mistake, Record
-from armstrong.transforms import invert, make_transform, rot_x, rot_z
+from armstrong.grading.records.build import T
+from armstrong.transforms import invert, rot_x, rot_z
 
 #: How far above the target the arm stops first (mm): the docstring's 40 mm.
 APPROACH_MM = 40.0
@@ -25,8 +26,8 @@ def _depth_image(rng: np.random.Generator, height: int = 60, width: int = 80) ->
 
 def _case(rng: np.random.Generator, u: float, v: float) -> tuple:
     # a small image's camera: 80 x 60 pixels, a principal point off the centre, fx != fy
-    T = make_transform(rot_z(rng.uniform(-0.8, 0.8)) @ rot_x(np.pi - rng.uniform(0.4, 0.8)), [300, -150, 450])
-    return (u, v, _depth_image(rng), 0.0001, 61.0, 58.0, 41.5, 29.0, T)
+    T_base_camera = T(rot_z(rng.uniform(-0.8, 0.8)) @ rot_x(np.pi - rng.uniform(0.4, 0.8)), [300, -150, 450])
+    return (u, v, _depth_image(rng), 0.0001, 61.0, 58.0, 41.5, 29.0, T_base_camera)
 
 
 def _stops(E: np.ndarray, target: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 import numpy as np
 
 from armstrong.grading.records import Example, Mistake, Record
-from armstrong.grading.records.build import T, random_rotation
+from armstrong.grading.records.build import T, inverse, random_rotation
 from armstrong.transforms import invert, make_transform, rot_x, rot_y, rot_z
 
 
@@ -12,7 +12,7 @@ def _session(T_ee_camera: np.ndarray, T_base_marker: np.ndarray, turns: list) ->
     E = tuple(
         T(rot_x(np.pi) @ rot_x(a) @ rot_y(b) @ rot_z(c), [220.0 + 40 * a, -80.0 + 30 * b, 260.0]) for a, b, c in turns
     )
-    C = tuple(invert(e @ T_ee_camera) @ T_base_marker for e in E)
+    C = tuple(inverse(e @ T_ee_camera) @ T_base_marker for e in E)  # unchecked: the same bits as invert
     return E, C
 
 

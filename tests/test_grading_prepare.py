@@ -1,0 +1,90 @@
+"""Issue #18 item 11, fourth round: a student's cases prepared cheaper, to the same bits.
+
+Each shortcut of the preparation (unchecked constructions, a worker's view of the arguments
+without the text, the call's text written directly) is pinned here to the long way it
+replaces. Throughput is measured by ``benchmarks/bench_grading.py``, never timed here.
+"""
+
+import json
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from armstrong.grading import publish
+from armstrong.grading.cases import packed_json
+from armstrong.grading.harness import decode_input, encode_input
+from armstrong.grading.hidden import expected_values, random_tests
+from armstrong.grading.records import build, calibration_simplified, click_and_go, solve_three_pose_eye_in_hand
+from armstrong.transforms import invert, make_transform, rotation_from_axis_angle
+
+numbers = st.floats(allow_nan=True, allow_infinity=True) | st.integers(-(10**6), 10**6)
+arrays = hnp.arrays(
+    np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5), elements=st.floats(allow_nan=True)
+)
+poses = st.fixed_dictionaries({k: numbers for k in "xyzr"})
+arguments = st.recursive(
+    numbers | arrays | poses, lambda inner: st.tuples(inner, inner) | st.tuples(inner), max_leaves=4
+)
+
+
+def _prepared(students):
+    """Every random case's text and the bits of every expected value, for ``students``."""
+    found = {}
+    for student in students:
+        tests = random_tests(student)
+        expected = expected_values(tests)
+        for test in tests:
+            for case in test.cases:
+                value = expected[case.id]
+                full = value.alternatives()
+                found[case.id + student] = (
+                    case.wire,
+                    np.asarray(value.value).tobytes(),
+                    [(key, np.asarray(m).tobytes()) for key, m in full.mistakes],
+                    [np.asarray(a).tobytes() for a in full.accepted],
+                )
+    return found
+
+
+def test_the_cheaper_preparation_gives_the_long_way_s_bits(monkeypatch):
+    """Unchecked matrices and Rodrigues, and the arguments without their text, change no bit of any case."""
+    students = ("alice", "s0042", "0")
+    quick = _prepared(students)
+    monkeypatch.setattr(build, "T", make_transform)
+    monkeypatch.setattr(build, "rotation_of", rotation_from_axis_angle)
+    for module in (calibration_simplified, click_and_go):
+        monkeypatch.setattr(module, "T", make_transform)
+    monkeypatch.setattr(calibration_simplified, "inverse", invert)
+    monkeypatch.setattr(solve_three_pose_eye_in_hand, "inverse", invert)
+    monkeypatch.setattr(publish, "received", lambda value: decode_input(encode_input(value, packed=True)))
+    assert _prepared(students) == quick
+
+
+@settings(max_examples=300, deadline=None)
+@given(arguments)
+def test_a_case_s_text_is_json_s_text_of_its_packed_form(value):
+    assert packed_json(value) == json.dumps(encode_input(value, packed=True))
+
+
+def _same(a, b):
+    if isinstance(a, np.ndarray):
+        flags = ("C_CONTIGUOUS", "WRITEABLE", "OWNDATA")
+        return (
+            type(b) is np.ndarray
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and a.tobytes() == b.tobytes()
+            and all(a.flags[f] == b.flags[f] for f in flags)
+        )
+    if isinstance(a, list):
+        return type(b) is list and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return type(a) is type(b) and repr(a) == repr(b)  # a float or a Pose: -0.0 and NaN alike
+
+
+@settings(max_examples=300, deadline=None)
+@given(arguments | arrays.map(lambda a: a.T))
+def test_the_reference_receives_what_a_worker_receives(value):
+    """The reference's arguments: the worker's decoding of the packed text, the same types, bits and flags."""
+    assert _same(decode_input(json.loads(packed_json(value))), publish.received(value))
