@@ -17,7 +17,7 @@ from armstrong.grading.cases import packed_json
 from armstrong.grading.harness import decode_input, encode_input
 from armstrong.grading.hidden import expected_values, random_tests
 from armstrong.grading.records import build, calibration_simplified, click_and_go, solve_three_pose_eye_in_hand
-from armstrong.transforms import invert, make_transform, rotation_from_axis_angle
+from armstrong.transforms import axis_angle_from_rotation, invert, make_transform, rotation_from_axis_angle
 
 numbers = st.floats(allow_nan=True, allow_infinity=True) | st.integers(-(10**6), 10**6)
 arrays = hnp.arrays(
@@ -49,11 +49,13 @@ def _prepared(students):
 
 
 def test_the_cheaper_preparation_gives_the_long_way_s_bits(monkeypatch):
-    """Unchecked matrices and Rodrigues, and the arguments without their text, change no bit of any case."""
+    """Unchecked matrices, Rodrigues and rotation logarithms, and the arguments without their text, change
+    no bit of any case, of its mistakes' answers or of the other right answers (a proper rotation mean's)."""
     students = ("alice", "s0042", "0")
     quick = _prepared(students)
     monkeypatch.setattr(build, "T", make_transform)
     monkeypatch.setattr(build, "rotation_of", rotation_from_axis_angle)
+    monkeypatch.setattr(build, "log_rotation", axis_angle_from_rotation)
     for module in (calibration_simplified, click_and_go):
         monkeypatch.setattr(module, "T", make_transform)
     monkeypatch.setattr(calibration_simplified, "inverse", invert)

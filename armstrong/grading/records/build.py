@@ -224,6 +224,15 @@ def rotation_means(rotations: Any) -> list[np.ndarray]:
 
 def log_rotation(R: np.ndarray) -> np.ndarray:
     """The rotation vector (axis times angle, radians) of a rotation, unchecked."""
-    from armstrong.transforms import axis_angle_from_rotation
-
-    return axis_angle_from_rotation(R)
+    # The very arithmetic of armstrong.transforms.axis_angle_from_rotation (and its rotation_angle),
+    # so the same bits, without its two conversions and checks of R (most of its cost).
+    R = np.asarray(R, dtype=float)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    theta = float(np.arctan2(math.sqrt(v.dot(v)) / 2, (np.trace(R) - 1.0) / 2.0))
+    if theta < 1e-12:
+        return np.zeros(3)
+    if np.pi - theta < 1e-6:
+        B = (R + np.eye(3)) / 2.0
+        axis = B[:, int(np.argmax(np.diag(B)))]
+        return axis / np.linalg.norm(axis) * theta
+    return v / (2 * np.sin(theta)) * theta

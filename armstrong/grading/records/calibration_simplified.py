@@ -63,6 +63,12 @@ def _euler_mean(estimates) -> np.ndarray:
     return T(from_euler(angles), np.mean([M[:3, 3] for M in estimates], axis=0))
 
 
+def _proper_means(estimates) -> list[np.ndarray]:
+    """Each proper rotation mean of the samples' estimates, with their mean translation."""
+    t = np.mean([M[:3, 3] for M in estimates], axis=0)
+    return [T(R, t) for R in rotation_means(estimates)]
+
+
 RECORD = Record(
     name="calibration_simplified",
     notebook="06_calibration_simplified",
@@ -91,9 +97,7 @@ RECORD = Record(
     ],
     random=lambda rng: _rig(rng, int(rng.integers(3, 10))),
     # the workshop's angle average is the reference; a proper rotation mean is right too
-    accept=lambda E, *args: [
-        T(R, np.mean([M[:3, 3] for M in _estimates(*args)], axis=0)) for R in rotation_means(_estimates(*args))
-    ],
+    accept=lambda E, *args: _proper_means(_estimates(*args)),
     mistakes=[
         Mistake(
             "detection_not_inverted",
