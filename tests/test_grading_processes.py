@@ -24,6 +24,7 @@ from armstrong.grading.release import library_sources
 REPO = Path(__file__).resolve().parents[1]
 STUB, LIBRARY = library_sources()
 AXXB = LIBRARY["armstrong/methods/axxb.py"]
+WINDOW = similarity.GUARANTEE_TOKENS - similarity.NOISE_TOKENS + 1
 
 
 def _batch(root: Path, files: dict[str, str]) -> Path:
@@ -248,3 +249,69 @@ def test_the_benchmark_s_nbgrader_notebook_passes_a_correct_file_on_every_rig():
         namespace: dict = {}
         for cell in notebook["cells"]:  # as nbgrader's autograde runs them, in one kernel
             exec(compile(cell["source"], f"{student} cell", "exec"), namespace)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.lists(st.integers(0, 6) | st.integers(-(2**63), 2**63 - 1) | st.sampled_from([2**62, 2**62 + 1]), max_size=80),
+    st.integers(2, 9),
+)
+def test_the_winnowing_selects_what_copydetect_s_loop_selects(hashes, window):
+    """Ties (a small alphabet), hashes equal as float64 but not as ints (2**62 and 2**62 + 1), any window."""
+    from copydetect.pywinnow import _winnow
+
+    array = np.array(hashes, dtype=np.int64)
+    assert similarity.winnow_positions(array, window).tolist() == _winnow(array, window).tolist()
+
+
+def _copydetect_s(code, boilerplate):
+    from copydetect.utils import get_document_fingerprints
+
+    hashes, where = get_document_fingerprints(code, similarity.NOISE_TOKENS, WINDOW, boilerplate)
+    return {int(h) for h in hashes}, {int(h): [int(i) for i in idx] for h, idx in where.items()}
+
+
+def test_a_document_s_fingerprints_are_copydetect_s_on_the_kit_s_files():
+    boilerplate = list(similarity.boilerplate_of(STUB))
+    texts = [STUB, reference_for_rig("ann"), *list(LIBRARY.values())[:40]]
+    for text in texts:
+        code = filter_code(text, "utils.py", "python")[0]
+        for plate in ([], boilerplate):
+            assert similarity.document_hashes(code, plate) == _copydetect_s(code, plate)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(alphabet="VF=(),+ab\n", max_size=300), st.lists(st.integers(-(2**63), 2**63 - 1), max_size=5))
+def test_a_document_s_fingerprints_are_copydetect_s(code, plate):
+    """Repetitive texts (ties in every window), a boilerplate of some of their own hashes and of others."""
+    from copydetect.utils import hashed_kgrams
+
+    own = hashed_kgrams(code, similarity.NOISE_TOKENS).tolist()
+    boilerplate = sorted(set(plate + own[::7]))
+    assert _outcome(similarity.document_hashes, code, boilerplate) == _outcome(_copydetect_s, code, boilerplate)
+
+
+def _outcome(function, *args):
+    """What ``function`` returns, or the type of what it raises (copydetect's numpy may raise: so must ours)."""
+    try:
+        return function(*args)
+    except Exception as exc:
+        return type(exc)
+
+
+def test_the_long_strings_unfolded_are_those_ast_walk_finds_in_the_kit_s_files():
+    """Every .py file of the kit, its tests and benchmarks: the same literals, in the same order."""
+    import ast
+
+    for path in sorted(REPO.glob("**/*.py")):
+        if ".venv" in path.parts:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        walked = [
+            node.value
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Constant)
+            and isinstance(node.value, str)
+            and len(node.value) >= similarity.MIN_HIDDEN_CHARS
+        ]
+        assert similarity._long_strings(tree) == walked, path

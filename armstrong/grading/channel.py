@@ -185,6 +185,9 @@ def _refuse_constant(name: str) -> float:
     raise ProtocolViolation(f"{name} is not a finite number")
 
 
+_DECODER = json.JSONDecoder(parse_constant=_refuse_constant)
+
+
 def parse_message(line: bytes, expect: str) -> dict[str, Any]:
     """Parse and check one line from the worker, given what the grader waits for.
 
@@ -210,8 +213,8 @@ def parse_message(line: bytes, expect: str) -> dict[str, Any]:
         raise ProtocolViolation(f"a line over {MAX_LINE} bytes")
     if line.count(b"[") + line.count(b"{") > MAX_DEPTH and nesting(line) > MAX_DEPTH:
         raise ProtocolViolation(f"a line nested deeper than {MAX_DEPTH}")
-    try:
-        message = json.loads(line, parse_constant=_refuse_constant)
+    try:  # json.loads(line, parse_constant=...), without making a decoder for each line
+        message = _DECODER.decode(line.decode(json.detect_encoding(line), "surrogatepass"))
     except ProtocolViolation:
         raise
     except (ValueError, RecursionError) as exc:
@@ -277,8 +280,6 @@ def encode_call(call_id: str, function: str, args: list[Any] | str) -> bytes:
 
 #: ``refused`` notes kept per call (the rest are counted against :data:`MAX_MESSAGES` only).
 REFUSED_KEPT = 20
-#: Calls written ahead to the worker's stdin (a turn per call costs two context switches).
-WINDOW = 16
 
 
 class _Timeout(Exception):
@@ -465,9 +466,11 @@ def run_calls(
                 if report.import_error:
                     break
             order = [] if report.import_error else list(pending)
-            for call in order[:WINDOW]:
-                talk.send(encode_call(call["id"], call["function"], call["args"]))
-            for index, call in enumerate(order):
+            # Every call written ahead at once, as the pipe takes them: a write and a wake-up per
+            # call cost more than the smaller calls themselves. Each call's clock still starts
+            # when the answer before it arrives (below).
+            talk.send(b"".join(encode_call(call["id"], call["function"], call["args"]) for call in order))
+            for call in order:
                 current, refused, count = call, [], 0
                 talk.call_output = bytearray()
                 # The worker runs its calls in order, so this one starts when the last answer came:
@@ -491,9 +494,6 @@ def run_calls(
                     )
                     pending.remove(call)
                     current = None
-                    if index + WINDOW < len(order):
-                        following = order[index + WINDOW]
-                        talk.send(encode_call(following["id"], following["function"], following["args"]))
                     break
         except _Timeout:
             failure = "timeout"

@@ -157,7 +157,7 @@ def encode_output(value: Any) -> dict[str, Any]:
         out["kind"] = "too_big"
         return out
     out["kind"] = "array"
-    out["data"] = [_plain(float(x)) for x in array.ravel()]
+    out["data"] = array.ravel().tolist() if np.isfinite(array).all() else [_plain(x) for x in array.ravel().tolist()]
     return out
 
 

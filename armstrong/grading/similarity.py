@@ -16,6 +16,7 @@ for the instructor to read the two files side by side, never a grade.
 from __future__ import annotations
 
 import ast
+import collections
 import functools
 import hashlib
 import html
@@ -29,7 +30,7 @@ from pathlib import Path
 import copydetect
 import numpy as np
 from copydetect import CodeFingerprint, compare_files
-from copydetect.utils import filter_code, highlight_overlap
+from copydetect.utils import filter_code, get_token_coverage, hashed_kgrams, highlight_overlap
 
 from armstrong.grading.source import parse
 
@@ -87,15 +88,29 @@ def unfold(text: str) -> str:
         tree = parse(text)  # the import check's tree (one parse per file)
     except (SyntaxError, ValueError, RecursionError, MemoryError):
         return text
-    hidden = [
-        node.value
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Constant)
-        and isinstance(node.value, str)
-        and len(node.value) >= MIN_HIDDEN_CHARS
-        and _is_code(node.value)
-    ]
+    hidden = [literal for literal in _long_strings(tree) if _is_code(literal)]
     return "\n".join([text, *hidden])
+
+
+def _long_strings(tree: ast.AST) -> list[str]:
+    """The string constants of at least :data:`MIN_HIDDEN_CHARS` in ``tree``, in ``ast.walk``'s order.
+
+    ``ast.walk``'s breadth-first order, without its two generators a node (a third of its cost).
+    """
+    found, pending, AST, Constant = [], collections.deque([tree]), ast.AST, ast.Constant
+    while pending:
+        node = pending.popleft()
+        if type(node) is Constant:  # no node below a constant
+            if isinstance(node.value, str) and len(node.value) >= MIN_HIDDEN_CHARS:
+                found.append(node.value)
+            continue
+        for name in node._fields:
+            child = getattr(node, name, None)
+            if isinstance(child, AST):
+                pending.append(child)
+            elif type(child) is list:
+                pending.extend(item for item in child if isinstance(item, AST))
+    return found
 
 
 @functools.lru_cache(maxsize=1024)
@@ -160,6 +175,68 @@ class Fingerprint:
         return found
 
 
+def winnow_positions(hashes: np.ndarray, window: int) -> np.ndarray:
+    """copydetect's robust winnowing (``copydetect.pywinnow._winnow``, the same positions), without its per-hash loop.
+
+    copydetect 0.5.0's wheel has no C extension, so its Python loop ran over every k-gram with a
+    rescan of the window each time the minimum left it (2 ms a file). Its rule, read from that
+    loop: a window's selection is kept while it stays in the window and no hash is strictly below
+    it (a tie keeps the older one); a new hash strictly below it is selected; when the selection
+    leaves the window, the window's rightmost minimum is. Hashes are compared as float64, as
+    copydetect's buffer holds them. Each window's minimum and rightmost minimum are found with
+    NumPy; only the selections (about one k-gram in three) are stepped through here.
+
+    Examples
+    --------
+    >>> from copydetect.pywinnow import _winnow
+    >>> hashes = np.array([5, 3, 3, 9, 4, 4, 8, 1, 7, 7, 2])
+    >>> winnow_positions(hashes, 4).tolist() == _winnow(hashes, 4).tolist()
+    True
+    """
+    count = len(hashes)
+    if count == 0:
+        return np.zeros(0, dtype=np.int64)
+    values = np.concatenate([np.full(window - 1, np.inf), np.asarray(hashes).astype(np.float64)])
+    windows = np.lib.stride_tricks.sliding_window_view(values, window)  # row j: positions j - window + 1 .. j
+    minima = np.concatenate([[np.inf], windows.min(axis=1)])  # minima[j + 1]: window j's minimum
+    rightmost = (np.arange(count) - np.argmin(windows[:, ::-1], axis=1)).tolist()
+    below = np.flatnonzero(values[window - 1 :] < minima[:-1])  # a hash strictly below the window before it
+    after = np.append(below, count)[np.searchsorted(below, np.arange(count), side="right")].tolist()
+    selected = [0]  # the first hash is below the empty window's infinity
+    chosen = now = 0
+    while True:
+        leaves, lower = chosen + window, after[now]
+        if leaves <= lower and leaves < count:
+            now = leaves
+            chosen = rightmost[leaves]  # the new hash, if it is also strictly below
+        elif lower < count:
+            now = chosen = lower
+        else:
+            return np.array(selected, dtype=np.int64)
+        selected.append(chosen)
+
+
+def document_hashes(code: str, boilerplate: list[int]) -> tuple[set[int], dict[int, list[int]]]:
+    """copydetect's ``get_document_fingerprints(code, k, window, boilerplate)`` with :func:`winnow_positions`.
+
+    The same k-gram hashes (``copydetect.utils.hashed_kgrams``), selections, boilerplate removal
+    and hash -> positions map, as plain ints.
+    """
+    hashes = hashed_kgrams(code, NOISE_TOKENS)
+    if GUARANTEE_TOKENS - NOISE_TOKENS + 1 > 1:
+        positions = winnow_positions(hashes, GUARANTEE_TOKENS - NOISE_TOKENS + 1)
+        hashes = hashes[positions]
+    else:
+        positions = np.arange(len(hashes))
+    if len(boilerplate) > 0:  # as copydetect removes it (np.intersect1d's first indices, duplicates and all)
+        _, overlap, _ = np.intersect1d(hashes, boilerplate, return_indices=True, assume_unique=True)
+        positions, hashes = np.delete(positions, overlap), np.delete(hashes, overlap)
+    where: dict[int, list[int]] = {}
+    for value, position in zip(hashes.tolist(), positions.tolist(), strict=True):
+        where.setdefault(value, []).append(position)
+    return set(where), where
+
+
 @functools.lru_cache(maxsize=64)
 def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | None:
     """A submission's fingerprint (the code in its strings unfolded), or None for a file the lexer cannot read.
@@ -176,16 +253,9 @@ def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | N
     try:
         unfolded = unfold(text)
         code, offsets = filtered(unfolded)
-        found = CodeFingerprint(
-            "utils.py",
-            NOISE_TOKENS,
-            GUARANTEE_TOKENS - NOISE_TOKENS + 1,
-            list(boilerplate),
-            False,
-            fp=io.StringIO(code),
-        )
-        found.raw_code, found.offsets = unfolded, offsets  # as if filtered there (filter=False took the text as given)
-        return Fingerprint.of(found)
+        _, where = document_hashes(code, list(boilerplate))
+        coverage = float(get_token_coverage(where, NOISE_TOKENS, len(code)))
+        return Fingerprint(unfolded, code, np.asarray(offsets), where, coverage)
     except Exception:  # a file the lexer cannot read is left out, never the batch
         return None
 
