@@ -315,3 +315,18 @@ def test_the_long_strings_unfolded_are_those_ast_walk_finds_in_the_kit_s_files()
             and len(node.value) >= similarity.MIN_HIDDEN_CHARS
         ]
         assert similarity._long_strings(tree) == walked, path
+
+
+def test_a_batch_goes_to_its_grading_processes_with_their_fork_not_with_each_submission(tmp_path, monkeypatch):
+    """Old code: each submission's task pickled the whole Batch (its tests: half a megabyte, 10 ms a submission)."""
+
+    def refuse(self):
+        raise AssertionError("a Batch was pickled")
+
+    monkeypatch.setattr(grade.Batch, "__reduce__", refuse)
+    files = {f"s{index}": STUB for index in range(grade.IN_PROCESSES_FROM)}
+    rows = grade.grade_submissions(
+        [_batch(tmp_path / "subs", files)], tmp_path / "out", jobs=2, progress=False, isolation="none"
+    )
+    assert sorted(rows) == sorted(files)
+    assert not any(row["extra_data"].get("grader_error") for row in rows.values())

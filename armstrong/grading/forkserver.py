@@ -76,6 +76,7 @@ def main() -> None:
     import harness
 
     harness.preimport(job)
+    harness._import_rig_part()  # each child binds it before the kit is hidden: imported once, here
     control = socket.socket(fileno=job["control_fd"])
     control.send(b"ready")
     while True:

@@ -302,10 +302,10 @@ def _failed(submission: Submission, exc: Exception, batch: Batch) -> SubmissionR
     return grader_failure(submission.student, exc, batch.skeleton, batch.isolation)
 
 
-def _in_slot(submission: Submission, read: tuple[str, str], batch: Batch) -> tuple[dict[str, Any], Any]:
-    """:func:`grade_and_save` in a grading process (:mod:`armstrong.grading.slots`), with its slot and runtime."""
+def _in_slot(submission: Submission, read: tuple[str, str]) -> tuple[dict[str, Any], Any]:
+    """:func:`grade_and_save` in a grading process (:mod:`~armstrong.grading.slots`): its slot, runtime and batch."""
     slot, runtime = slots.current()
-    return grade_and_save(submission, read, batch, runtime, slot)
+    return grade_and_save(submission, read, slots.shared(), runtime, slot)
 
 
 Graded = Iterator[tuple[Submission, dict[str, Any], Any]]
@@ -315,7 +315,7 @@ def _in_processes(
     pool: Executor, runtime: Runtime, todo: list[Submission], reads: dict[str, tuple[str, str]], batch: Batch, jobs: int
 ) -> Graded:
     """Grade ``todo`` in the grading processes; each row as it comes (a broken pool: the rest in threads)."""
-    futures = {pool.submit(_in_slot, s, reads[s.student], batch): s for s in todo}
+    futures = {pool.submit(_in_slot, s, reads[s.student]): s for s in todo}  # the batch: forked with the pool
     left = []
     try:
         for future in as_completed(futures):
@@ -436,7 +436,7 @@ def grade_submissions(
     with Runtime() as runtime:
         runtime.ensure(isolation, hidden_folders(hide))  # stop before the first submission, saying why
         # Forked before any thread of this process (the progress bar's included).
-        pool = slots.start(jobs, runtime) if len(todo) >= IN_PROCESSES_FROM else None
+        pool = slots.start(jobs, runtime, batch) if len(todo) >= IN_PROCESSES_FROM else None
         with pool or contextlib.nullcontext():
             graded = (
                 _in_processes(pool, runtime, todo, reads, batch, jobs)

@@ -9,7 +9,9 @@ own that grades whole submissions, through a zygote of its own
 grader's process only hands out submissions and collects their rows.
 
 The processes are forked (``fork``), never spawned: each shares the grader's imports, its
-:class:`~armstrong.grading.sandbox.Runtime` (checked once, before the fork) and Python's
+:class:`~armstrong.grading.sandbox.Runtime` (checked once, before the fork), what every
+submission of the batch is graded with (:func:`shared`: sent with each submission, the batch's
+tests were half a megabyte of pickle, 10 ms a submission between the two processes) and Python's
 string-hash secret, of which copydetect's fingerprints are made (``hash()`` of each k-gram: a
 spawned interpreter would salt its own, and no fingerprint would match the grader's).
 """
@@ -20,11 +22,13 @@ import multiprocessing
 import multiprocessing.util
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from typing import Any
 
 from armstrong.grading.sandbox import Runtime
 
-#: This process's slot and runtime, once :func:`start` forked it (None in the grader's own).
-_OWN: tuple[int, Runtime] | None = None
+#: This process's slot, runtime and what :func:`start` was given to share, once it forked it
+#: (None in the grader's own).
+_OWN: tuple[int, Runtime, Any] | None = None
 
 
 def current() -> tuple[int, Runtime]:
@@ -37,29 +41,42 @@ def current() -> tuple[int, Runtime]:
     """
     if _OWN is None:
         raise RuntimeError("not a grading process of armstrong.grading.slots")
-    return _OWN
+    return _OWN[:2]
 
 
-def _take_slot(free: multiprocessing.SimpleQueue, runtime: Runtime) -> None:
+def shared() -> Any:
+    """What :func:`start` was given to share with its processes (copied by the fork, never pickled).
+
+    Raises
+    ------
+    RuntimeError
+        Outside a process :func:`start` made.
+    """
+    if _OWN is None:
+        raise RuntimeError("not a grading process of armstrong.grading.slots")
+    return _OWN[2]
+
+
+def _take_slot(free: multiprocessing.SimpleQueue, runtime: Runtime, shared: Any) -> None:
     global _OWN
-    _OWN = (free.get(), runtime)
+    _OWN = (free.get(), runtime, shared)
     # At the process's end (the pool shut down), its zygote ends too, reaped here: its CPU
     # time then reaches the grader's RUSAGE_CHILDREN through this process.
     multiprocessing.util.Finalize(None, runtime.close_zygotes, exitpriority=10)
 
 
-def start(jobs: int, runtime: Runtime) -> ProcessPoolExecutor | None:
+def start(jobs: int, runtime: Runtime, shared: Any = None) -> ProcessPoolExecutor | None:
     """``jobs`` grading processes, each with its own slot (0 to ``jobs - 1``), all forked now.
 
     Call it before the grader starts any thread (a fork copies no other thread, but every
-    lock as it was). None where there can be none (no ``fork``, no POSIX semaphores): the
-    caller grades in threads instead.
+    lock as it was). ``shared`` is what each process reads with :func:`shared`. None where
+    there can be none (no ``fork``, no POSIX semaphores): the caller grades in threads instead.
 
     Examples
     --------
-    >>> with Runtime() as runtime, start(2, runtime) as pool:
-    ...     pool.submit(slot).result() in (0, 1)
-    True
+    >>> with Runtime() as runtime, start(2, runtime, "batch") as pool:
+    ...     pool.submit(slot).result() in (0, 1), pool.submit(shared).result()
+    (True, 'batch')
     """
     try:
         context = multiprocessing.get_context("fork")
@@ -67,7 +84,7 @@ def start(jobs: int, runtime: Runtime) -> ProcessPoolExecutor | None:
         for slot in range(max(jobs, 1)):
             free.put(slot)
         pool = ProcessPoolExecutor(
-            max_workers=max(jobs, 1), mp_context=context, initializer=_take_slot, initargs=(free, runtime)
+            max_workers=max(jobs, 1), mp_context=context, initializer=_take_slot, initargs=(free, runtime, shared)
         )
         pool.submit(int).result()  # forks every process of the pool (Python forks them all at once)
         return pool
