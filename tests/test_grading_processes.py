@@ -330,3 +330,39 @@ def test_a_batch_goes_to_its_grading_processes_with_their_fork_not_with_each_sub
     )
     assert sorted(rows) == sorted(files)
     assert not any(row["extra_data"].get("grader_error") for row in rows.values())
+
+
+def _same_comparison(got, expected):
+    (overlap, shares, slices), (expected_overlap, expected_shares, expected_slices) = got, expected
+    return (
+        overlap == expected_overlap
+        and shares == expected_shares
+        and all(
+            np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype
+            for a, b in zip(slices, expected_slices, strict=True)
+        )
+    )
+
+
+def test_a_pair_compares_as_copydetect_compares_it_on_the_kit_s_files():
+    """Submissions against each other and against kit files, stub and all: copydetect's numbers and slices."""
+    boilerplate = similarity.boilerplate_of(STUB)
+    texts = [STUB, reference_for_rig("ann"), reference_for_rig("ann") + "\n" + AXXB, *list(LIBRARY.values())[:12]]
+    documents = [similarity._fingerprint(f"{i}.py", text, list(boilerplate)) for i, text in enumerate(texts)]
+    documents += [similarity.fingerprint(text, boilerplate).code_fingerprint() for text in texts[:3]]
+    for a in documents:
+        for b in documents:
+            assert _same_comparison(similarity.compare_pair(a, b), compare_files(a, b))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.sampled_from(sorted(set(AXXB.split("\n")))), min_size=1, max_size=60), st.data())
+def test_a_pair_compares_as_copydetect_compares_it(lines, data):
+    """Two files sharing some of the same lines (the kit's), in any order: copydetect's numbers and slices."""
+    other = data.draw(st.lists(st.sampled_from(lines), max_size=60))
+    a, b = ("\n".join(chosen) + "\n" for chosen in (lines, other))
+    prints = [similarity.fingerprint(text) for text in (a, b)]
+    if None in prints:
+        return  # a file the lexer cannot read is left out of copy detection
+    x, y = (found.code_fingerprint() for found in prints)
+    assert _same_comparison(similarity.compare_pair(x, y), compare_files(x, y))

@@ -21,16 +21,19 @@ import functools
 import hashlib
 import html
 import io
+import itertools
 import json
 import os
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import copydetect
 import numpy as np
-from copydetect import CodeFingerprint, compare_files
-from copydetect.utils import filter_code, get_token_coverage, hashed_kgrams, highlight_overlap
+from copydetect import CodeFingerprint
+from copydetect.utils import filter_code, get_copied_slices, get_token_coverage, hashed_kgrams, highlight_overlap
 
 from armstrong.grading.source import parse
 
@@ -340,11 +343,52 @@ def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
             tmp.replace(path)
         except OSError:
             pass  # no cache here: the next batch filters again
-    found = CodeFingerprint(
-        "kit.py", NOISE_TOKENS, GUARANTEE_TOKENS - NOISE_TOKENS + 1, boilerplate, False, fp=io.StringIO(filtered)
-    )
-    found.raw_code, found.offsets = text, offsets  # as if filtered here (filter=False kept the text as given)
-    return found
+    _, where = document_hashes(filtered, boilerplate)  # copydetect's, without its per-hash loop
+    coverage = float(get_token_coverage(where, NOISE_TOKENS, len(filtered)))
+    return Fingerprint(text, filtered, np.asarray(offsets), where, coverage).code_fingerprint()
+
+
+def _flat(found: CodeFingerprint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A fingerprint's hashes (distinct), and each k-gram position with its hash, as arrays."""
+    keys = np.fromiter(found.hash_idx, dtype=np.int64, count=len(found.hash_idx))
+    lengths = [len(positions) for positions in found.hash_idx.values()]
+    positions = np.fromiter(itertools.chain.from_iterable(found.hash_idx.values()), dtype=np.int64, count=sum(lengths))
+    return keys, np.repeat(keys, lengths), positions
+
+
+def compare_pair(
+    a: CodeFingerprint, b: CodeFingerprint, flat: Callable[[CodeFingerprint], tuple] = _flat
+) -> tuple[Any, tuple[Any, Any], tuple[np.ndarray, np.ndarray]]:
+    """``copydetect.compare_files(a, b)``, the same numbers and slices, with the shared k-grams found by NumPy.
+
+    copydetect's ``find_fingerprint_overlap`` makes an array for every shared hash (2 ms a pair of
+    whole files); its result is a multiset of positions, which ``get_copied_slices`` sorts, so
+    the positions of ``a`` whose hash ``b`` has, in any order, give the same slices. ``flat``
+    may be a cache of :func:`_flat` (each document is compared several times).
+
+    Examples
+    --------
+    >>> from copydetect import compare_files
+    >>> body = "def f(a, b):\\n" + "".join(f"    a = a * {i} - b\\n" for i in range(12))
+    >>> x, y = fingerprint(body).code_fingerprint(), fingerprint(body + "    return a\\n").code_fingerprint()
+    >>> compare_pair(x, y)[1] == compare_files(x, y)[1]
+    True
+    """
+    if a.k != b.k:
+        raise ValueError("Code fingerprints must use the same noise threshold")
+    (keys_a, hashes_a, positions_a), (keys_b, hashes_b, positions_b) = flat(a), flat(b)
+    slices_a = get_copied_slices(positions_a[np.isin(hashes_a, keys_b)], a.k)
+    slices_b = get_copied_slices(positions_b[np.isin(hashes_b, keys_a)], b.k)
+    if len(slices_a[0]) == 0:
+        return 0, (0, 0), (np.array([]), np.array([]))
+    overlap_a, overlap_b = np.sum(slices_a[1] - slices_a[0]), np.sum(slices_b[1] - slices_b[0])
+    share_a = overlap_a / a.token_coverage if len(a.filtered_code) > 0 else 0
+    share_b = overlap_b / b.token_coverage if len(b.filtered_code) > 0 else 0
+    for found, slices in ((a, slices_a), (b, slices_b)):  # to positions in the unfiltered text, as copydetect does
+        if len(found.offsets) > 0:
+            where = np.clip(np.searchsorted(found.offsets[:, 0], slices), 0, found.offsets.shape[0] - 1)
+            slices += found.offsets[:, 1][where]
+    return overlap_a, (share_a, share_b), (slices_a, slices_b)
 
 
 def _shared_counts(documents: list[CodeFingerprint]) -> np.ndarray:
@@ -420,6 +464,7 @@ def compare(
     rows = np.array([row[name] for name in names], dtype=int)
     shared = _shared_counts(documents) if documents else np.zeros((0, 0), int)
     compared: dict[tuple[int, int], tuple[float, tuple[np.ndarray, np.ndarray]]] = {}
+    flat = functools.lru_cache(maxsize=None)(_flat)  # each document's arrays once for all its pairs
     matches = {}
     for index, sid in enumerate(names):
         if sid == KIT or documents[row[sid]].token_coverage == 0:
@@ -433,7 +478,7 @@ def compare(
         for other in nearest:
             pair = (row[sid], rows[other])
             if pair not in compared:
-                _, (share, _), slices = compare_files(documents[pair[0]], documents[pair[1]])
+                _, (share, _), slices = compare_pair(documents[pair[0]], documents[pair[1]], flat)
                 compared[pair] = float(share), (np.asarray(slices[0]), np.asarray(slices[1]))
             share, slices = compared[pair]
             if best is None or share > best.score:
