@@ -7,12 +7,13 @@ shortcuts give what the long way gives. Throughput is measured by
 """
 
 import csv
+import io
 import os
 import pickle
 from pathlib import Path
 
 import numpy as np
-from copydetect import compare_files
+from copydetect import CodeFingerprint, compare_files
 from copydetect.utils import filter_code
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -265,10 +266,16 @@ def test_the_winnowing_selects_what_copydetect_s_loop_selects(hashes, window):
 
 
 def _copydetect_s(code, boilerplate):
-    from copydetect.utils import get_document_fingerprints
+    """copydetect's own fingerprint of the filtered ``code``: its hashes, its hash -> positions, its coverage."""
+    found = CodeFingerprint("utils.py", similarity.NOISE_TOKENS, WINDOW, boilerplate, False, fp=io.StringIO(code))
+    where = {int(h): [int(i) for i in idx] for h, idx in found.hash_idx.items()}
+    return {int(h) for h in found.hashes}, where, float(found.token_coverage)
 
-    hashes, where = get_document_fingerprints(code, similarity.NOISE_TOKENS, WINDOW, boilerplate)
-    return {int(h) for h in hashes}, {int(h): [int(i) for i in idx] for h, idx in where.items()}
+
+def _ours(code, boilerplate):
+    found = similarity._compact(code, code, np.zeros((0, 2), int), boilerplate)
+    assert found.hashes.dtype == found.positions.dtype == np.int64
+    return set(found.keys.tolist()), found.where, found.coverage
 
 
 def test_a_document_s_fingerprints_are_copydetect_s_on_the_kit_s_files():
@@ -277,7 +284,7 @@ def test_a_document_s_fingerprints_are_copydetect_s_on_the_kit_s_files():
     for text in texts:
         code = filter_code(text, "utils.py", "python")[0]
         for plate in ([], boilerplate):
-            assert similarity.document_hashes(code, plate) == _copydetect_s(code, plate)
+            assert _ours(code, plate) == _copydetect_s(code, plate)
 
 
 @settings(max_examples=200, deadline=None)
@@ -288,7 +295,7 @@ def test_a_document_s_fingerprints_are_copydetect_s(code, plate):
 
     own = hashed_kgrams(code, similarity.NOISE_TOKENS).tolist()
     boilerplate = sorted(set(plate + own[::7]))
-    assert _outcome(similarity.document_hashes, code, boilerplate) == _outcome(_copydetect_s, code, boilerplate)
+    assert _outcome(_ours, code, boilerplate) == _outcome(_copydetect_s, code, boilerplate)
 
 
 def _outcome(function, *args):
@@ -350,9 +357,10 @@ def test_a_pair_compares_as_copydetect_compares_it_on_the_kit_s_files():
     texts = [STUB, reference_for_rig("ann"), reference_for_rig("ann") + "\n" + AXXB, *list(LIBRARY.values())[:12]]
     documents = [similarity._fingerprint(f"{i}.py", text, list(boilerplate)) for i, text in enumerate(texts)]
     documents += [similarity.fingerprint(text, boilerplate).code_fingerprint() for text in texts[:3]]
-    for a in documents:
-        for b in documents:
-            assert _same_comparison(similarity.compare_pair(a, b), compare_files(a, b))
+    compact = [similarity.Fingerprint.of(found) for found in documents]
+    for a, x in zip(documents, compact, strict=True):
+        for b, y in zip(documents, compact, strict=True):
+            assert _same_comparison(similarity.compare_pair(x, y), compare_files(a, b))
 
 
 @settings(max_examples=100, deadline=None)
@@ -364,5 +372,5 @@ def test_a_pair_compares_as_copydetect_compares_it(lines, data):
     prints = [similarity.fingerprint(text) for text in (a, b)]
     if None in prints:
         return  # a file the lexer cannot read is left out of copy detection
-    x, y = (found.code_fingerprint() for found in prints)
-    assert _same_comparison(similarity.compare_pair(x, y), compare_files(x, y))
+    x, y = prints
+    assert _same_comparison(similarity.compare_pair(x, y), compare_files(x.code_fingerprint(), y.code_fingerprint()))

@@ -21,11 +21,9 @@ import functools
 import hashlib
 import html
 import io
-import itertools
 import json
 import os
 import re
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -149,31 +147,55 @@ def boilerplate_of(stub: str) -> tuple[int, ...]:
 class Fingerprint:
     """One document's copydetect fingerprint, compact: what a grading process sends the grader.
 
-    copydetect's ``CodeFingerprint`` keeps its hashes as NumPy scalars, which pickle a hundred
-    times slower than plain ints (12 ms for one submission). ``text`` is the document as
-    compared (:func:`unfold`); ``where`` maps each fingerprint (a hash) to its k-grams' starts in
-    ``filtered`` (copydetect's ``hash_idx``). The hashes are Python's ``hash()`` of the k-grams,
-    salted per interpreter: a fingerprint compares only with those of the same process or of
-    one forked from it (:mod:`armstrong.grading.slots`).
+    ``text`` is the document as compared (:func:`unfold`); ``hashes[i]`` is the fingerprint (a
+    hash) of the k-gram at ``positions[i]`` in ``filtered``, in copydetect's order (its
+    ``hash_idx``, flattened: :attr:`where`). As arrays, not copydetect's dict of NumPy scalars,
+    it pickles in a fraction of a millisecond and holds a fifth of the memory (a batch keeps
+    every submission's to its end). The hashes are Python's ``hash()`` of the k-grams, salted per
+    interpreter: a fingerprint compares only with those of the same process or of one forked
+    from it (:mod:`armstrong.grading.slots`).
     """
 
     text: str
     filtered: str
     offsets: np.ndarray
-    where: dict[int, list[int]]
+    hashes: np.ndarray
+    positions: np.ndarray
     coverage: float
 
     @classmethod
     def of(cls, found: CodeFingerprint) -> Fingerprint:
         """The compact form of copydetect's fingerprint."""
-        where = {int(h): [int(i) for i in idx] for h, idx in found.hash_idx.items()}
-        return cls(found.raw_code, found.filtered_code, np.asarray(found.offsets), where, float(found.token_coverage))
+        hashes = [int(h) for h, idx in found.hash_idx.items() for _ in idx]
+        positions = [int(i) for idx in found.hash_idx.values() for i in idx]
+        return cls(
+            found.raw_code,
+            found.filtered_code,
+            np.asarray(found.offsets),
+            np.array(hashes, dtype=np.int64),
+            np.array(positions, dtype=np.int64),
+            float(found.token_coverage),
+        )
+
+    @functools.cached_property
+    def keys(self) -> np.ndarray:
+        """The distinct fingerprints, sorted."""
+        return np.unique(self.hashes)
+
+    @property
+    def where(self) -> dict[int, list[int]]:
+        """Each fingerprint's k-gram positions (copydetect's ``hash_idx``), as plain ints."""
+        where: dict[int, list[int]] = {}
+        for value, position in zip(self.hashes.tolist(), self.positions.tolist(), strict=True):
+            where.setdefault(value, []).append(position)
+        return where
 
     def code_fingerprint(self) -> CodeFingerprint:
         """copydetect's own object again, for :func:`copydetect.compare_files`."""
         found = CodeFingerprint.__new__(CodeFingerprint)
         found.filename, found.raw_code, found.filtered_code = "utils.py", self.text, self.filtered
-        found.offsets, found.hashes, found.hash_idx = self.offsets, set(self.where), self.where
+        where = self.where
+        found.offsets, found.hashes, found.hash_idx = self.offsets, set(where), where
         found.k, found.token_coverage = NOISE_TOKENS, self.coverage
         return found
 
@@ -219,11 +241,11 @@ def winnow_positions(hashes: np.ndarray, window: int) -> np.ndarray:
         selected.append(chosen)
 
 
-def document_hashes(code: str, boilerplate: list[int]) -> tuple[set[int], dict[int, list[int]]]:
+def selected_hashes(code: str, boilerplate: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """copydetect's ``get_document_fingerprints(code, k, window, boilerplate)`` with :func:`winnow_positions`.
 
-    The same k-gram hashes (``copydetect.utils.hashed_kgrams``), selections, boilerplate removal
-    and hash -> positions map, as plain ints.
+    The same k-gram hashes (``copydetect.utils.hashed_kgrams``), selections and boilerplate
+    removal: each selected hash and its position (int64), in copydetect's order.
     """
     hashes = hashed_kgrams(code, NOISE_TOKENS)
     if GUARANTEE_TOKENS - NOISE_TOKENS + 1 > 1:
@@ -234,10 +256,14 @@ def document_hashes(code: str, boilerplate: list[int]) -> tuple[set[int], dict[i
     if len(boilerplate) > 0:  # as copydetect removes it (np.intersect1d's first indices, duplicates and all)
         _, overlap, _ = np.intersect1d(hashes, boilerplate, return_indices=True, assume_unique=True)
         positions, hashes = np.delete(positions, overlap), np.delete(hashes, overlap)
-    where: dict[int, list[int]] = {}
-    for value, position in zip(hashes.tolist(), positions.tolist(), strict=True):
-        where.setdefault(value, []).append(position)
-    return set(where), where
+    return hashes.astype(np.int64), positions.astype(np.int64)
+
+
+def _compact(text: str, code: str, offsets: np.ndarray, boilerplate: list[int]) -> Fingerprint:
+    """The fingerprint of ``text``, filtered by copydetect into ``code`` and ``offsets``."""
+    hashes, positions = selected_hashes(code, boilerplate)
+    coverage = get_token_coverage({0: positions}, NOISE_TOKENS, len(code))  # it reads only the positions
+    return Fingerprint(text, code, np.asarray(offsets), hashes, positions, float(coverage))
 
 
 @functools.lru_cache(maxsize=64)
@@ -255,10 +281,7 @@ def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | N
     """
     try:
         unfolded = unfold(text)
-        code, offsets = filtered(unfolded)
-        _, where = document_hashes(code, list(boilerplate))
-        coverage = float(get_token_coverage(where, NOISE_TOKENS, len(code)))
-        return Fingerprint(unfolded, code, np.asarray(offsets), where, coverage)
+        return _compact(unfolded, *filtered(unfolded), list(boilerplate))
     except Exception:  # a file the lexer cannot read is left out, never the batch
         return None
 
@@ -322,7 +345,7 @@ def _filtered_piece(piece: str) -> tuple[str, np.ndarray]:
     return out, np.asarray(offsets, dtype=np.int64).reshape(-1, 2)
 
 
-def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
+def _kit_fingerprint(text: str, boilerplate: list[int]) -> Fingerprint:
     """The kit document's fingerprint, its token filtering kept in the user's cache.
 
     Pygments takes seconds on the whole library; the filtered text (copydetect's
@@ -343,47 +366,31 @@ def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
             tmp.replace(path)
         except OSError:
             pass  # no cache here: the next batch filters again
-    _, where = document_hashes(filtered, boilerplate)  # copydetect's, without its per-hash loop
-    coverage = float(get_token_coverage(where, NOISE_TOKENS, len(filtered)))
-    return Fingerprint(text, filtered, np.asarray(offsets), where, coverage).code_fingerprint()
+    return _compact(text, filtered, offsets, boilerplate)
 
 
-def _flat(found: CodeFingerprint) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A fingerprint's hashes (distinct), and each k-gram position with its hash, as arrays."""
-    keys = np.fromiter(found.hash_idx, dtype=np.int64, count=len(found.hash_idx))
-    lengths = [len(positions) for positions in found.hash_idx.values()]
-    positions = np.fromiter(itertools.chain.from_iterable(found.hash_idx.values()), dtype=np.int64, count=sum(lengths))
-    return keys, np.repeat(keys, lengths), positions
-
-
-def compare_pair(
-    a: CodeFingerprint, b: CodeFingerprint, flat: Callable[[CodeFingerprint], tuple] = _flat
-) -> tuple[Any, tuple[Any, Any], tuple[np.ndarray, np.ndarray]]:
-    """``copydetect.compare_files(a, b)``, the same numbers and slices, with the shared k-grams found by NumPy.
+def compare_pair(a: Fingerprint, b: Fingerprint) -> tuple[Any, tuple[Any, Any], tuple[np.ndarray, np.ndarray]]:
+    """``copydetect.compare_files`` of two documents, the same numbers and slices, the shared k-grams found by NumPy.
 
     copydetect's ``find_fingerprint_overlap`` makes an array for every shared hash (2 ms a pair of
     whole files); its result is a multiset of positions, which ``get_copied_slices`` sorts, so
-    the positions of ``a`` whose hash ``b`` has, in any order, give the same slices. ``flat``
-    may be a cache of :func:`_flat` (each document is compared several times).
+    the positions of ``a`` whose hash ``b`` has, in any order, give the same slices.
 
     Examples
     --------
     >>> from copydetect import compare_files
     >>> body = "def f(a, b):\\n" + "".join(f"    a = a * {i} - b\\n" for i in range(12))
-    >>> x, y = fingerprint(body).code_fingerprint(), fingerprint(body + "    return a\\n").code_fingerprint()
-    >>> compare_pair(x, y)[1] == compare_files(x, y)[1]
+    >>> x, y = fingerprint(body), fingerprint(body + "    return a\\n")
+    >>> compare_pair(x, y)[1] == compare_files(x.code_fingerprint(), y.code_fingerprint())[1]
     True
     """
-    if a.k != b.k:
-        raise ValueError("Code fingerprints must use the same noise threshold")
-    (keys_a, hashes_a, positions_a), (keys_b, hashes_b, positions_b) = flat(a), flat(b)
-    slices_a = get_copied_slices(positions_a[np.isin(hashes_a, keys_b)], a.k)
-    slices_b = get_copied_slices(positions_b[np.isin(hashes_b, keys_a)], b.k)
+    slices_a = get_copied_slices(a.positions[np.isin(a.hashes, b.keys)], NOISE_TOKENS)
+    slices_b = get_copied_slices(b.positions[np.isin(b.hashes, a.keys)], NOISE_TOKENS)
     if len(slices_a[0]) == 0:
         return 0, (0, 0), (np.array([]), np.array([]))
     overlap_a, overlap_b = np.sum(slices_a[1] - slices_a[0]), np.sum(slices_b[1] - slices_b[0])
-    share_a = overlap_a / a.token_coverage if len(a.filtered_code) > 0 else 0
-    share_b = overlap_b / b.token_coverage if len(b.filtered_code) > 0 else 0
+    share_a = overlap_a / a.coverage if len(a.filtered) > 0 else 0
+    share_b = overlap_b / b.coverage if len(b.filtered) > 0 else 0
     for found, slices in ((a, slices_a), (b, slices_b)):  # to positions in the unfiltered text, as copydetect does
         if len(found.offsets) > 0:
             where = np.clip(np.searchsorted(found.offsets[:, 0], slices), 0, found.offsets.shape[0] - 1)
@@ -391,11 +398,11 @@ def compare_pair(
     return overlap_a, (share_a, share_b), (slices_a, slices_b)
 
 
-def _shared_counts(documents: list[CodeFingerprint]) -> np.ndarray:
+def _shared_counts(documents: list[Fingerprint]) -> np.ndarray:
     """How many fingerprints each pair of documents shares (a sparse product: no n^2 set intersections)."""
     from scipy.sparse import csr_matrix
 
-    hashes = [np.fromiter(d.hashes, dtype=np.int64, count=len(d.hashes)) for d in documents]
+    hashes = [d.keys for d in documents]
     every = np.concatenate(hashes) if hashes else np.zeros(0, np.int64)
     columns = np.unique(every, return_inverse=True)[1].ravel()
     rows = np.repeat(np.arange(len(documents)), [len(h) for h in hashes])
@@ -443,12 +450,12 @@ def compare(
     texts = {sid: found.text for sid, found in compact.items()}
     # One document per distinct text: identical files are ranked and compared once.
     distinct: dict[str, int] = {}
-    documents: list[CodeFingerprint] = []
+    documents: list[Fingerprint] = []
     row = {}
     for sid, found in compact.items():
         if found.text not in distinct:
             distinct[found.text] = len(documents)
-            documents.append(found.code_fingerprint())
+            documents.append(found)
         row[sid] = distinct[found.text]
     owners: dict[str, str] = {}
     if kit:
@@ -464,10 +471,9 @@ def compare(
     rows = np.array([row[name] for name in names], dtype=int)
     shared = _shared_counts(documents) if documents else np.zeros((0, 0), int)
     compared: dict[tuple[int, int], tuple[float, tuple[np.ndarray, np.ndarray]]] = {}
-    flat = functools.lru_cache(maxsize=None)(_flat)  # each document's arrays once for all its pairs
     matches = {}
     for index, sid in enumerate(names):
-        if sid == KIT or documents[row[sid]].token_coverage == 0:
+        if sid == KIT or documents[row[sid]].coverage == 0:
             continue  # nothing beyond the stub: nothing to compare
         # Shared fingerprints rank the candidates cheaply; only the few nearest get
         # copydetect's full comparison.
@@ -478,7 +484,7 @@ def compare(
         for other in nearest:
             pair = (row[sid], rows[other])
             if pair not in compared:
-                _, (share, _), slices = compare_pair(documents[pair[0]], documents[pair[1]], flat)
+                _, (share, _), slices = compare_pair(documents[pair[0]], documents[pair[1]])
                 compared[pair] = float(share), (np.asarray(slices[0]), np.asarray(slices[1]))
             share, slices = compared[pair]
             if best is None or share > best.score:
