@@ -450,6 +450,8 @@ def grade_submissions(
                     rows[submission.student] = data
                     if found is not None:
                         prints[submission.student] = found
+                        if found.text == sources.get(submission.student):
+                            sources[submission.student] = found.text  # one copy of the text kept, not two
                     # Every few seconds, not after each one: a rewrite costs O(rows) (45 ms at 1000).
                     # results.json is each student's record (a resumed batch reads those).
                     if time.monotonic() - written >= GRADES_CSV_EVERY_S:

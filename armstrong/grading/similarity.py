@@ -150,10 +150,10 @@ class Fingerprint:
     ``text`` is the document as compared (:func:`unfold`); ``hashes[i]`` is the fingerprint (a
     hash) of the k-gram at ``positions[i]`` in ``filtered``, in copydetect's order (its
     ``hash_idx``, flattened: :attr:`where`). As arrays, not copydetect's dict of NumPy scalars,
-    it pickles in a fraction of a millisecond and holds a fifth of the memory (a batch keeps
-    every submission's to its end). The hashes are Python's ``hash()`` of the k-grams, salted per
-    interpreter: a fingerprint compares only with those of the same process or of one forked
-    from it (:mod:`armstrong.grading.slots`).
+    it pickles in a fraction of a millisecond and holds under half the memory (81 kB against
+    184 for a whole ``utils.py``; a batch keeps every submission's to its end). The hashes are
+    Python's ``hash()`` of the k-grams, salted per interpreter: a fingerprint compares only
+    with those of the same process or of one forked from it (:mod:`armstrong.grading.slots`).
     """
 
     text: str
