@@ -24,9 +24,20 @@ arrays = hnp.arrays(
     np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5), elements=st.floats(allow_nan=True)
 )
 poses = st.fixed_dictionaries({k: numbers for k in "xyzr"})
-arguments = st.recursive(
-    numbers | arrays | poses, lambda inner: st.tuples(inner, inner) | st.tuples(inner), max_leaves=4
+plain = st.recursive(
+    st.none() | st.booleans() | numbers | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner, max_size=3),
+    max_leaves=6,
 )
+rigs = st.fixed_dictionaries({"scripted_rig": st.dictionaries(st.text(max_size=4) | st.integers(0, 9), plain)})
+
+
+def _nested(leaves):
+    return st.recursive(leaves, lambda inner: st.tuples(inner, inner) | st.tuples(inner), max_leaves=4)
+
+
+arguments = _nested(numbers | arrays | poses | rigs)  # what a case's text holds
+live = _nested(numbers | arrays | poses)  # what the reference receives (a rig's world is built from its spec)
 
 
 def _prepared(students):
@@ -86,7 +97,7 @@ def _same(a, b):
 
 
 @settings(max_examples=300, deadline=None)
-@given(arguments | arrays.map(lambda a: a.T))
+@given(live | arrays.map(lambda a: a.T))
 def test_the_reference_receives_what_a_worker_receives(value):
     """The reference's arguments: the worker's decoding of the packed text, the same types, bits and flags."""
     assert _same(decode_input(json.loads(packed_json(value))), publish.received(value))
