@@ -101,3 +101,21 @@ def _same(a, b):
 def test_the_reference_receives_what_a_worker_receives(value):
     """The reference's arguments: the worker's decoding of the packed text, the same types, bits and flags."""
     assert _same(decode_input(json.loads(packed_json(value))), publish.received(value))
+
+
+def test_a_wrong_answer_computes_the_mistakes_only_up_to_the_one_it_made(monkeypatch):
+    """Old code: the first wrong answer of a random case computed every mistake's answers (nine for this one)."""
+    from armstrong.grading.diagnose import judge_value
+    from armstrong.grading.harness import encode_output
+    from armstrong.grading.records import load_records
+
+    record = load_records()["get_robot_base_to_camera"]
+    case = next(c for t in random_tests("alice") if t.exercise == record.name for c in t.cases)
+    expected = expected_values([t for t in random_tests("alice") if t.exercise == record.name])[case.id]
+    first = record.mistakes[0]
+    answer = first.variant(expected.value, *case.args)
+    made, real = [], publish._forms
+    monkeypatch.setattr(publish, "_forms", lambda result: made.append(result) or real(result))
+    verdict = judge_value(expected, encode_output(answer), hidden=True)
+    assert verdict.mistake == first.key
+    assert len(made) == 1 < len(record.mistakes)

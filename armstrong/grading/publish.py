@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
+import math
 import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -165,21 +168,79 @@ def _messages(record: Record) -> dict[str, tuple[str, str]]:
 
 
 def _alternatives_of(name: str, args: tuple[Any, ...], mount: str, value: np.ndarray) -> Expected:
-    return _alternatives(load_records()[name], args, mount, value)
+    """A deferred case's whole :class:`Expected`, each answer computed only when the judge reads it
+    (:class:`OnDemand`): a wrong answer that is the first mistake costs only the accepted ones and it."""
+    return _alternatives(load_records()[name], args, mount, value, on_demand=True)
 
 
-def _alternatives(record: Record, args: tuple[Any, ...], mount: str, value: np.ndarray) -> Expected:
-    """The whole :class:`Expected` of a case whose right answer is ``value``: what each mistake and ``accept`` give."""
+class OnDemand(Sequence):
+    """A sequence whose items are computed as they are read, in order, and kept.
+
+    Examples
+    --------
+    >>> made = []
+    >>> items = OnDemand(made.append(n) or n for n in range(5))
+    >>> next(n for n in items if n == 1), made
+    (1, [0, 1])
+    >>> items[3], len(items), list(items) == made == [0, 1, 2, 3, 4]
+    (3, 5, True)
+    """
+
+    def __init__(self, items: Iterable[Any]) -> None:
+        self._made: list[Any] = []
+        self._pending = iter(items)
+
+    def _make(self, count: float) -> None:
+        """Compute items until ``count`` are made (or all are)."""
+        while len(self._made) < count:
+            try:
+                self._made.append(next(self._pending))
+            except StopIteration:
+                return
+
+    def __iter__(self) -> Iterator[Any]:
+        index = 0
+        while True:
+            self._make(index + 1)
+            if index >= len(self._made):
+                return
+            yield self._made[index]
+            index += 1
+
+    def __getitem__(self, index: Any) -> Any:
+        self._make(math.inf if isinstance(index, slice) or index < 0 else index + 1)
+        return self._made[index]
+
+    def __len__(self) -> int:
+        self._make(math.inf)
+        return len(self._made)
+
+
+def _alternatives(
+    record: Record, args: tuple[Any, ...], mount: str, value: np.ndarray, *, on_demand: bool = False
+) -> Expected:
+    """The whole :class:`Expected` of a case whose right answer is ``value``: what each mistake and ``accept`` give.
+
+    ``on_demand``: each mistake's answers (and the accepted ones) computed when first read.
+    """
     from armstrong.grading.records.build import on_mount
     from armstrong.markers.tag import mounts_in_use
 
     plain = value if record.returns != "dict" else dict(zip(record.keys, value, strict=True))
-    with on_mount(mounts_in_use()[mount] if mount else None):
-        mistakes = [
-            (m.key, as_value(record, form)) for m in record.mistakes for form in _forms(m.variant(plain, *args))
-        ]
-        accepted = [as_value(record, form) for form in _forms(record.accept(plain, *args))] if record.accept else []
-    return Expected(record.returns, value, mistakes, _messages(record), record.keys, accepted)
+    drawing = mounts_in_use()[mount] if mount else None
+
+    def answers(make: Callable[[], Any], key: str | None = None) -> list[Any]:
+        with on_mount(drawing):  # left before the answers are handed out: the caller's rig stays its own
+            forms = [as_value(record, form) for form in _forms(make())]
+        return forms if key is None else [(key, form) for form in forms]
+
+    makers = [functools.partial(record.accept, plain, *args)] if record.accept else []
+    accepted = itertools.chain.from_iterable(answers(make) for make in makers)
+    mistakes = itertools.chain.from_iterable(
+        answers(functools.partial(m.variant, plain, *args), m.key) for m in record.mistakes
+    )
+    kind = OnDemand if on_demand else list
+    return Expected(record.returns, value, kind(mistakes), _messages(record), record.keys, kind(accepted))
 
 
 def _json(value: np.ndarray) -> Any:
