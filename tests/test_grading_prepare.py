@@ -119,3 +119,20 @@ def test_a_wrong_answer_computes_the_mistakes_only_up_to_the_one_it_made(monkeyp
     verdict = judge_value(expected, encode_output(answer), hidden=True)
     assert verdict.mistake == first.key
     assert len(made) == 1 < len(record.mistakes)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats() | st.integers(-(2**1100), 2**1100) | st.sampled_from(["nan", "inf", "-inf", "x"]), max_size=20)
+)
+def test_a_result_s_numbers_are_checked_as_one_by_one(data):
+    """The channel's shortcut for plain finite floats accepts and refuses what checking each number does."""
+    from armstrong.grading.channel import ProtocolViolation, _number, _numbers
+
+    def outcome(check):
+        try:
+            return [repr(x) for x in check(list(data))]
+        except ProtocolViolation as exc:
+            return str(exc)
+
+    assert outcome(_numbers) == outcome(lambda items: [_number(x) for x in items])

@@ -131,7 +131,7 @@ def _value(raw: Any) -> dict[str, Any]:
         data = raw.get("data")
         if type(data) is not list or len(data) != math.prod(value["shape"]):
             raise ProtocolViolation("'data' does not match 'shape'")
-        value["data"] = [_number(x) for x in data]
+        value["data"] = _numbers(data)
     if kind == "dict":
         keys, data = raw.get("keys"), raw.get("data")
         if (
@@ -143,8 +143,15 @@ def _value(raw: Any) -> dict[str, Any]:
         ):
             raise ProtocolViolation(f"'keys' and 'data' are not at most {MAX_ITEMS} names and as many numbers")
         value["keys"] = [safe_text(k[:MAX_TEXT]) for k in keys]
-        value["data"] = [_number(x) for x in data]
+        value["data"] = _numbers(data)
     return value
+
+
+def _numbers(data: list[Any]) -> list[float]:
+    """Each of ``data`` checked by :func:`_number`; all floats with a finite sum are all finite: kept as they are."""
+    if all(type(x) is float for x in data) and math.isfinite(sum(data)):
+        return data
+    return [_number(x) for x in data]
 
 
 def nesting(line: bytes, stop: int = MAX_DEPTH) -> int:
