@@ -39,22 +39,18 @@ def current() -> tuple[int, Runtime]:
     RuntimeError
         Outside a process :func:`start` made.
     """
-    if _OWN is None:
-        raise RuntimeError("not a grading process of armstrong.grading.slots")
-    return _OWN[:2]
+    return _own()[:2]
 
 
 def shared() -> Any:
-    """What :func:`start` was given to share with its processes (copied by the fork, never pickled).
+    """What :func:`start` was given to share with its processes: copied by the fork, never pickled."""
+    return _own()[2]
 
-    Raises
-    ------
-    RuntimeError
-        Outside a process :func:`start` made.
-    """
+
+def _own() -> tuple[int, Runtime, Any]:
     if _OWN is None:
         raise RuntimeError("not a grading process of armstrong.grading.slots")
-    return _OWN[2]
+    return _OWN
 
 
 def _take_slot(free: multiprocessing.SimpleQueue, runtime: Runtime, shared: Any) -> None:

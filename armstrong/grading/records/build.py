@@ -231,8 +231,8 @@ def log_rotation(R: np.ndarray) -> np.ndarray:
     theta = float(np.arctan2(math.sqrt(v.dot(v)) / 2, (np.trace(R) - 1.0) / 2.0))
     if theta < 1e-12:
         return np.zeros(3)
-    if np.pi - theta < 1e-6:
-        B = (R + np.eye(3)) / 2.0
-        axis = B[:, int(np.argmax(np.diag(B)))]
-        return axis / np.linalg.norm(axis) * theta
+    if np.pi - theta < 1e-6:  # near a half turn (rare): the checked function's own branch
+        from armstrong.transforms import axis_angle_from_rotation
+
+        return axis_angle_from_rotation(R)
     return v / (2 * np.sin(theta)) * theta
