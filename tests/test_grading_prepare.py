@@ -136,3 +136,23 @@ def test_a_result_s_numbers_are_checked_as_one_by_one(data):
             return str(exc)
 
     assert outcome(_numbers) == outcome(lambda items: [_number(x) for x in items])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(["transform", "rotation", "point", "points", "dict", "affine", "array"]),
+    hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=2, max_side=4), elements=st.floats(-1e3, 1e3)),
+    st.data(),
+)
+def test_an_answer_equal_to_the_reference_s_numbers_gets_the_long_way_s_verdict(kind, value, data):
+    """The judge's shortcut for the reference's very numbers: the verdict the tolerances give, whatever the shape."""
+    from armstrong.grading.diagnose import Expected, judge_value
+    from armstrong.grading.harness import encode_output
+
+    keys = tuple(f"k{i}" for i in range(value.size)) if kind == "dict" else ()
+    expected = Expected(kind, value, keys=keys)
+    answer = data.draw(st.sampled_from([value, value.reshape(-1), value.reshape(-1, 1), value.T]))
+    sent = encode_output(answer)
+    long_way = {**sent, "data": tuple(sent["data"])}  # a tuple is never the shortcut's list: judged in full
+    a, b = judge_value(expected, sent), judge_value(expected, long_way)
+    assert (a.passed, a.mistake, a.detail) == (b.passed, b.mistake, b.detail)

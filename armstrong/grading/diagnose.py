@@ -223,6 +223,9 @@ def judge_value(expected: Expected, value: dict[str, Any], *, hidden: bool = Fal
     if kind == "too_big":
         return Verdict(False, "too_big", f"shape {tuple(value.get('shape', ()))}")
     E = np.asarray(expected.value, dtype=float)
+    exact = kind == "array" and expected.kind != "dict" and value.get("shape") == [*E.shape]
+    if exact and value.get("data") == E.ravel().tolist():
+        return Verdict(True)  # the reference's very numbers (most right answers): no tolerance to weigh
     try:
         if expected.kind == "dict":
             if kind != "dict":
