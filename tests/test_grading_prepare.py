@@ -156,3 +156,21 @@ def test_an_answer_equal_to_the_reference_s_numbers_gets_the_long_way_s_verdict(
     long_way = {**sent, "data": tuple(sent["data"])}  # a tuple is never the shortcut's list: judged in full
     a, b = judge_value(expected, sent), judge_value(expected, long_way)
     assert (a.passed, a.mistake, a.detail) == (b.passed, b.mistake, b.detail)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    hnp.arrays(
+        np.float64, hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4), elements=st.floats()
+    ).filter(
+        lambda array: array.size <= 16  # larger ones are named by their shape
+    )
+)
+def test_an_input_is_shown_as_numpy_writes_it(array):
+    """Feedback's inputs: NumPy's text of the rounded numbers on one line, NaN, infinities and empty arrays too."""
+    from armstrong.grading.cases import show
+
+    text = np.array2string(
+        np.round(array, 4) + 0.0, separator=", ", max_line_width=10_000, formatter={"float": "{:g}".format}
+    )
+    assert show(array) == " ".join(text.split())

@@ -160,10 +160,16 @@ def show(value: Any, limit: int = 16) -> str:
     array = np.asarray(value, dtype=float)
     if array.size > limit:
         return f"an array of shape {array.shape}"
-    text = np.array2string(
-        np.round(array, 4) + 0.0, separator=", ", max_line_width=10_000, formatter={"float": "{:g}".format}
-    )
-    return " ".join(text.split())
+    rounded = np.round(array, 4) + 0.0
+    if 0 in array.shape:  # NumPy's own way of writing an empty array
+        return " ".join(np.array2string(rounded, separator=", ").split())
+    return _nested(rounded.tolist())
+
+
+def _nested(value: Any) -> str:
+    """Numbers as ``np.array2string(..., separator=", ", formatter={"float": "{:g}".format})`` writes them
+    on one line, without its layout pass (a tenth of its cost: feedback shows inputs of every failing test)."""
+    return "[" + ", ".join(map(_nested, value)) + "]" if isinstance(value, list) else f"{value:g}"
 
 
 def show_inputs(args: tuple[Any, ...]) -> str:
