@@ -374,3 +374,27 @@ def test_a_pair_compares_as_copydetect_compares_it(lines, data):
         return  # a file the lexer cannot read is left out of copy detection
     x, y = prints
     assert _same_comparison(similarity.compare_pair(x, y), compare_files(x.code_fingerprint(), y.code_fingerprint()))
+
+
+def test_grades_csv_is_rewritten_less_often_as_its_rewrite_grows_longer(tmp_path, monkeypatch):
+    """Old code: a rewrite every GRADES_CSV_EVERY_S whatever it cost (O(rows): 2.6 ms a submission at 1000)."""
+    import time
+
+    real, calls = grade.write_grades_csv, []
+
+    def slow(*args, **kwargs):
+        calls.append(time.monotonic())
+        time.sleep(0.05)  # as a big batch's rewrite would take
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(grade, "GRADES_CSV_EVERY_S", 0.0)
+    monkeypatch.setattr(grade, "write_grades_csv", slow)
+    files = {f"s{index}": STUB for index in range(grade.IN_PROCESSES_FROM)}
+    started = time.monotonic()
+    rows = grade.grade_submissions(
+        [_batch(tmp_path / "subs", files)], tmp_path / "out", jobs=2, progress=False, isolation="none"
+    )
+    spacing = grade.GRADES_CSV_SPACING * 0.05
+    assert len(rows) == len(files)
+    # the first row's rewrite, one a spacing after it, and the batch's end (old code: one a row)
+    assert 2 <= len(calls) <= 2 + (time.monotonic() - started) / spacing < len(files), calls

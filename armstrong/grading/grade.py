@@ -169,8 +169,13 @@ def submission_folders(submissions: list[Submission]) -> list[Path]:
     return sorted(f for f in folders if f != Path(f.anchor) and not any(k == f or k.is_relative_to(f) for k in keep))
 
 
-#: Seconds between rewrites of grades.csv while a batch runs (it is written at the end too).
+#: Seconds between rewrites of grades.csv while a batch runs (it is written at the end too), at
+#: least; and at least :data:`GRADES_CSV_SPACING` times as long as the last rewrite took.
 GRADES_CSV_EVERY_S = 2.0
+#: A rewrite costs O(rows) (30 ms at 1000 rows): spaced by this many times its own length,
+#: rewriting takes at most 1/200 of the batch's time however big it is (every 2 s, it cost
+#: 2.6 ms of CPU a submission at 1000, growing with the batch).
+GRADES_CSV_SPACING = 200.0
 #: Batches of at least this many submissions are graded in processes of their own, one per
 #: slot (:mod:`armstrong.grading.slots`); smaller ones in the grader's threads.
 IN_PROCESSES_FROM = 8
@@ -444,7 +449,7 @@ def grade_submissions(
                 else _in_threads(runtime, todo, reads, batch, jobs)
             )
             bar = tqdm(total=len(submissions), initial=len(rows), unit="sub", disable=not progress, desc="grading")
-            written = time.monotonic()
+            written, every = time.monotonic(), GRADES_CSV_EVERY_S
             try:
                 for submission, data, found in graded:
                     rows[submission.student] = data
@@ -454,9 +459,11 @@ def grade_submissions(
                             sources[submission.student] = found.text  # one copy of the text kept, not two
                     # Every few seconds, not after each one: a rewrite costs O(rows) (45 ms at 1000).
                     # results.json is each student's record (a resumed batch reads those).
-                    if time.monotonic() - written >= GRADES_CSV_EVERY_S:
+                    if time.monotonic() - written >= every:
+                        started = time.monotonic()
                         write_grades_csv(out, rows, test_names)
                         written = time.monotonic()
+                        every = max(GRADES_CSV_EVERY_S, GRADES_CSV_SPACING * (written - started))
                     bar.update(1)
                     bar.set_postfix_str(f"{submission.student}: {data['score']:g}")
             finally:
