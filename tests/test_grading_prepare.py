@@ -1,8 +1,10 @@
-"""Issue #18 item 11, fourth round: a student's cases prepared cheaper, to the same bits.
+"""Issue #18 item 11, fourth round: a submission graded cheaper, to the same results.
 
-Each shortcut of the preparation (unchecked constructions, a worker's view of the arguments
-without the text, the call's text written directly) is pinned here to the long way it
-replaces. Throughput is measured by ``benchmarks/bench_grading.py``, never timed here.
+Each shortcut (the preparation's unchecked constructions, the reference's arguments without
+their text, the call's text written directly, the mistakes' answers computed as read, the
+channel's one-pass number check, the judge's exact-match pass, the feedback's number text) is
+pinned here to the long way it replaces. Throughput is measured by
+``benchmarks/bench_grading.py``, never timed here.
 """
 
 import json
