@@ -7,12 +7,13 @@ shortcuts give what the long way gives. Throughput is measured by
 """
 
 import csv
+import io
 import os
 import pickle
 from pathlib import Path
 
 import numpy as np
-from copydetect import compare_files
+from copydetect import CodeFingerprint, compare_files
 from copydetect.utils import filter_code
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -24,6 +25,7 @@ from armstrong.grading.release import library_sources
 REPO = Path(__file__).resolve().parents[1]
 STUB, LIBRARY = library_sources()
 AXXB = LIBRARY["armstrong/methods/axxb.py"]
+WINDOW = similarity.GUARANTEE_TOKENS - similarity.NOISE_TOKENS + 1
 
 
 def _batch(root: Path, files: dict[str, str]) -> Path:
@@ -248,3 +250,151 @@ def test_the_benchmark_s_nbgrader_notebook_passes_a_correct_file_on_every_rig():
         namespace: dict = {}
         for cell in notebook["cells"]:  # as nbgrader's autograde runs them, in one kernel
             exec(compile(cell["source"], f"{student} cell", "exec"), namespace)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.lists(st.integers(0, 6) | st.integers(-(2**63), 2**63 - 1) | st.sampled_from([2**62, 2**62 + 1]), max_size=80),
+    st.integers(2, 9),
+)
+def test_the_winnowing_selects_what_copydetect_s_loop_selects(hashes, window):
+    """Ties (a small alphabet), hashes equal as float64 but not as ints (2**62 and 2**62 + 1), any window."""
+    from copydetect.pywinnow import _winnow
+
+    array = np.array(hashes, dtype=np.int64)
+    assert similarity.winnow_positions(array, window).tolist() == _winnow(array, window).tolist()
+
+
+def _copydetect_s(code, boilerplate):
+    """copydetect's own fingerprint of the filtered ``code``: its hashes, its hash -> positions, its coverage."""
+    found = CodeFingerprint("utils.py", similarity.NOISE_TOKENS, WINDOW, boilerplate, False, fp=io.StringIO(code))
+    where = {int(h): [int(i) for i in idx] for h, idx in found.hash_idx.items()}
+    return {int(h) for h in found.hashes}, where, float(found.token_coverage)
+
+
+def _ours(code, boilerplate):
+    found = similarity._compact(code, code, np.zeros((0, 2), int), boilerplate)
+    assert found.hashes.dtype == found.positions.dtype == np.int64
+    return set(found.keys.tolist()), found.where, found.coverage
+
+
+def test_a_document_s_fingerprints_are_copydetect_s_on_the_kit_s_files():
+    boilerplate = list(similarity.boilerplate_of(STUB))
+    texts = [STUB, reference_for_rig("ann"), *list(LIBRARY.values())[:40]]
+    for text in texts:
+        code = filter_code(text, "utils.py", "python")[0]
+        for plate in ([], boilerplate):
+            assert _ours(code, plate) == _copydetect_s(code, plate)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(alphabet="VF=(),+ab\n", max_size=300), st.lists(st.integers(-(2**63), 2**63 - 1), max_size=5))
+def test_a_document_s_fingerprints_are_copydetect_s(code, plate):
+    """Repetitive texts (ties in every window), a boilerplate of some of their own hashes and of others."""
+    from copydetect.utils import hashed_kgrams
+
+    own = hashed_kgrams(code, similarity.NOISE_TOKENS).tolist()
+    boilerplate = sorted(set(plate + own[::7]))
+    assert _outcome(_ours, code, boilerplate) == _outcome(_copydetect_s, code, boilerplate)
+
+
+def _outcome(function, *args):
+    """What ``function`` returns, or the type of what it raises (copydetect's numpy may raise: so must ours)."""
+    try:
+        return function(*args)
+    except Exception as exc:
+        return type(exc)
+
+
+def test_the_long_strings_unfolded_are_those_ast_walk_finds_in_the_kit_s_files():
+    """Every .py file of the kit, its tests and benchmarks: the same literals, in the same order."""
+    import ast
+
+    for path in sorted(REPO.glob("**/*.py")):
+        if ".venv" in path.parts:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        walked = [
+            node.value
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Constant)
+            and isinstance(node.value, str)
+            and len(node.value) >= similarity.MIN_HIDDEN_CHARS
+        ]
+        assert similarity._long_strings(tree) == walked, path
+
+
+def test_a_batch_goes_to_its_grading_processes_with_their_fork_not_with_each_submission(tmp_path, monkeypatch):
+    """Old code: each submission's task pickled the whole Batch (its tests: half a megabyte, 10 ms a submission)."""
+
+    def refuse(self):
+        raise AssertionError("a Batch was pickled")
+
+    monkeypatch.setattr(grade.Batch, "__reduce__", refuse)
+    files = {f"s{index}": STUB for index in range(grade.IN_PROCESSES_FROM)}
+    rows = grade.grade_submissions(
+        [_batch(tmp_path / "subs", files)], tmp_path / "out", jobs=2, progress=False, isolation="none"
+    )
+    assert sorted(rows) == sorted(files)
+    assert not any(row["extra_data"].get("grader_error") for row in rows.values())
+
+
+def _same_comparison(got, expected):
+    (overlap, shares, slices), (expected_overlap, expected_shares, expected_slices) = got, expected
+    return (
+        overlap == expected_overlap
+        and shares == expected_shares
+        and all(
+            np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype
+            for a, b in zip(slices, expected_slices, strict=True)
+        )
+    )
+
+
+def test_a_pair_compares_as_copydetect_compares_it_on_the_kit_s_files():
+    """Submissions against each other and against kit files, stub and all: copydetect's numbers and slices."""
+    boilerplate = similarity.boilerplate_of(STUB)
+    texts = [STUB, reference_for_rig("ann"), reference_for_rig("ann") + "\n" + AXXB, *list(LIBRARY.values())[:12]]
+    documents = [similarity._fingerprint(f"{i}.py", text, list(boilerplate)) for i, text in enumerate(texts)]
+    documents += [similarity.fingerprint(text, boilerplate).code_fingerprint() for text in texts[:3]]
+    compact = [similarity.Fingerprint.of(found) for found in documents]
+    for a, x in zip(documents, compact, strict=True):
+        for b, y in zip(documents, compact, strict=True):
+            assert _same_comparison(similarity.compare_pair(x, y), compare_files(a, b))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.sampled_from(sorted(set(AXXB.split("\n")))), min_size=1, max_size=60), st.data())
+def test_a_pair_compares_as_copydetect_compares_it(lines, data):
+    """Two files sharing some of the same lines (the kit's), in any order: copydetect's numbers and slices."""
+    other = data.draw(st.lists(st.sampled_from(lines), max_size=60))
+    a, b = ("\n".join(chosen) + "\n" for chosen in (lines, other))
+    prints = [similarity.fingerprint(text) for text in (a, b)]
+    if None in prints:
+        return  # a file the lexer cannot read is left out of copy detection
+    x, y = prints
+    assert _same_comparison(similarity.compare_pair(x, y), compare_files(x.code_fingerprint(), y.code_fingerprint()))
+
+
+def test_grades_csv_is_rewritten_less_often_as_its_rewrite_grows_longer(tmp_path, monkeypatch):
+    """Old code: a rewrite every GRADES_CSV_EVERY_S whatever it cost (O(rows): 2.6 ms a submission at 1000)."""
+    import time
+
+    real, calls = grade.write_grades_csv, []
+
+    def slow(*args, **kwargs):
+        calls.append(time.monotonic())
+        time.sleep(0.05)  # as a big batch's rewrite would take
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(grade, "GRADES_CSV_EVERY_S", 0.0)
+    monkeypatch.setattr(grade, "write_grades_csv", slow)
+    files = {f"s{index}": STUB for index in range(grade.IN_PROCESSES_FROM)}
+    started = time.monotonic()
+    rows = grade.grade_submissions(
+        [_batch(tmp_path / "subs", files)], tmp_path / "out", jobs=2, progress=False, isolation="none"
+    )
+    spacing = grade.GRADES_CSV_SPACING * 0.05
+    assert len(rows) == len(files)
+    # the first row's rewrite, one a spacing after it, and the batch's end (old code: one a row)
+    assert 2 <= len(calls) <= 2 + (time.monotonic() - started) / spacing < len(files), calls

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
+import math
 import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -62,12 +65,45 @@ def _forms(result: Any) -> list[Any]:
 _ON_RIG = threading.Lock()
 
 
-def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> Any:
+def received(value: Any) -> Any:
+    """An argument as a worker receives it: ``decode_input(encode_input(value, packed=True))``, without the text.
+
+    The same types and the same bits (an array as a fresh C-ordered float64 copy, a pose as
+    ``Pose``, a tuple as a list), at a fifth of the round trip's cost.
+
+    Examples
+    --------
+    >>> received(({"x": 1, "y": 2, "z": 3, "r": 90}, [1, 2]))[1]
+    array([1., 2.])
+    """
+    if isinstance(value, dict) and set(value) == {"x", "y", "z", "r"}:
+        from armstrong.arm import Pose
+
+        return Pose.from_xyzr(*(float(value[k]) for k in "xyzr"))
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, tuple):
+        return [received(v) for v in value]
+    if isinstance(value, dict) and "scripted_rig" in value:
+        return decode_input(encode_input(value))
+    return np.array(value, dtype=float, order="C")
+
+
+def reference_answer(
+    record: Record,
+    args: tuple[Any, ...],
+    mount: str = "",
+    *,
+    module: Any = None,
+    drawings: dict[str, np.ndarray] | None = None,
+) -> Any:
     """The reference's answer to ``record.name(*args)``; with ``mount``, on a rig carrying that mount.
 
     A student's ``get_gripper_to_tag`` returns their own rig's mount drawing, and their
     ``calibration_simplified`` calls it; so does the reference's, and on a rig with ``mount``
     (a name of :func:`armstrong.markers.tag.mounts_in_use`) it returns that rig's drawing.
+    ``module`` (default :func:`reference`) and ``drawings`` (default ``mounts_in_use()``) let
+    a caller with many cases look them up once.
 
     Examples
     --------
@@ -75,13 +111,13 @@ def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> 
     >>> reference_answer(load_records()["get_gripper_to_tag"], (), "half-turn")[:3, :3].diagonal()
     array([ 1., -1., -1.])
     """
-    live = [decode_input(encode_input(a, packed=True)) for a in args]  # what a worker receives
-    module = reference()
+    live = [received(a) for a in args]
+    module = reference() if module is None else module
     if not mount:
         return getattr(module, record.name)(*live)
     from armstrong.markers.tag import mounts_in_use
 
-    drawing = mounts_in_use()[mount]
+    drawing = (mounts_in_use() if drawings is None else drawings)[mount]
     with _ON_RIG:  # the reference is one module: one rig at a time
         own = module.get_gripper_to_tag
         module.get_gripper_to_tag = lambda: drawing.copy()
@@ -91,7 +127,15 @@ def reference_answer(record: Record, args: tuple[Any, ...], mount: str = "") -> 
             module.get_gripper_to_tag = own
 
 
-def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: bool = False) -> Expected:
+def expect(
+    record: Record,
+    args: tuple[Any, ...],
+    mount: str = "",
+    *,
+    deferred: bool = False,
+    module: Any = None,
+    drawings: dict[str, np.ndarray] | None = None,
+) -> Expected:
     """The reference's answer to ``record.name(*args)`` and each of the record's mistakes' answers.
 
     With ``mount`` (the case's rig, see :class:`~armstrong.grading.records.Example`) both are
@@ -99,7 +143,8 @@ def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: 
     :func:`~armstrong.grading.records.build.on_mount`). ``deferred`` leaves the mistakes'
     answers and the other accepted ones to be computed when a student's answer is not the
     reference's (:meth:`~armstrong.grading.diagnose.Expected.alternatives`): most are, and
-    those cost three times the reference's answer.
+    those cost three times the reference's answer. ``module`` and ``drawings`` are
+    :func:`reference_answer`'s.
 
     Examples
     --------
@@ -111,7 +156,7 @@ def expect(record: Record, args: tuple[Any, ...], mount: str = "", *, deferred: 
     >>> later.mistakes, later.alternatives().mistakes[0][0]
     ([], 'transposed')
     """
-    value = as_value(record, reference_answer(record, args, mount))
+    value = as_value(record, reference_answer(record, args, mount, module=module, drawings=drawings))
     if deferred:  # by name: a record's functions do not pickle (a preparing process sends it)
         complete = functools.partial(_alternatives_of, record.name, args, mount, value)
         return Expected(record.returns, value, messages=_messages(record), keys=record.keys, complete=complete)
@@ -123,21 +168,79 @@ def _messages(record: Record) -> dict[str, tuple[str, str]]:
 
 
 def _alternatives_of(name: str, args: tuple[Any, ...], mount: str, value: np.ndarray) -> Expected:
-    return _alternatives(load_records()[name], args, mount, value)
+    """A deferred case's whole :class:`Expected`, each answer computed only when the judge reads it
+    (:class:`OnDemand`): a wrong answer that is the first mistake costs only the accepted ones and it."""
+    return _alternatives(load_records()[name], args, mount, value, on_demand=True)
 
 
-def _alternatives(record: Record, args: tuple[Any, ...], mount: str, value: np.ndarray) -> Expected:
-    """The whole :class:`Expected` of a case whose right answer is ``value``: what each mistake and ``accept`` give."""
+class OnDemand(Sequence):
+    """A sequence whose items are computed as they are read, in order, and kept.
+
+    Examples
+    --------
+    >>> made = []
+    >>> items = OnDemand(made.append(n) or n for n in range(5))
+    >>> next(n for n in items if n == 1), made
+    (1, [0, 1])
+    >>> items[3], len(items), list(items) == made == [0, 1, 2, 3, 4]
+    (3, 5, True)
+    """
+
+    def __init__(self, items: Iterable[Any]) -> None:
+        self._made: list[Any] = []
+        self._pending = iter(items)
+
+    def _make(self, count: float) -> None:
+        """Compute items until ``count`` are made (or all are)."""
+        while len(self._made) < count:
+            try:
+                self._made.append(next(self._pending))
+            except StopIteration:
+                return
+
+    def __iter__(self) -> Iterator[Any]:
+        index = 0
+        while True:
+            self._make(index + 1)
+            if index >= len(self._made):
+                return
+            yield self._made[index]
+            index += 1
+
+    def __getitem__(self, index: Any) -> Any:
+        self._make(math.inf if isinstance(index, slice) or index < 0 else index + 1)
+        return self._made[index]
+
+    def __len__(self) -> int:
+        self._make(math.inf)
+        return len(self._made)
+
+
+def _alternatives(
+    record: Record, args: tuple[Any, ...], mount: str, value: np.ndarray, *, on_demand: bool = False
+) -> Expected:
+    """The whole :class:`Expected` of a case whose right answer is ``value``: what each mistake and ``accept`` give.
+
+    ``on_demand``: each mistake's answers (and the accepted ones) computed when first read.
+    """
     from armstrong.grading.records.build import on_mount
     from armstrong.markers.tag import mounts_in_use
 
     plain = value if record.returns != "dict" else dict(zip(record.keys, value, strict=True))
-    with on_mount(mounts_in_use()[mount] if mount else None):
-        mistakes = [
-            (m.key, as_value(record, form)) for m in record.mistakes for form in _forms(m.variant(plain, *args))
-        ]
-        accepted = [as_value(record, form) for form in _forms(record.accept(plain, *args))] if record.accept else []
-    return Expected(record.returns, value, mistakes, _messages(record), record.keys, accepted)
+    drawing = mounts_in_use()[mount] if mount else None
+
+    def answers(make: Callable[[], Any], key: str | None = None) -> list[Any]:
+        with on_mount(drawing):  # left before the answers are handed out: the caller's rig stays its own
+            forms = [as_value(record, form) for form in _forms(make())]
+        return forms if key is None else [(key, form) for form in forms]
+
+    makers = [functools.partial(record.accept, plain, *args)] if record.accept else []
+    accepted = itertools.chain.from_iterable(answers(make) for make in makers)
+    mistakes = itertools.chain.from_iterable(
+        answers(functools.partial(m.variant, plain, *args), m.key) for m in record.mistakes
+    )
+    kind = OnDemand if on_demand else list
+    return Expected(record.returns, value, kind(mistakes), _messages(record), record.keys, kind(accepted))
 
 
 def _json(value: np.ndarray) -> Any:

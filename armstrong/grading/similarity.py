@@ -16,6 +16,7 @@ for the instructor to read the two files side by side, never a grade.
 from __future__ import annotations
 
 import ast
+import collections
 import functools
 import hashlib
 import html
@@ -25,11 +26,12 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import copydetect
 import numpy as np
-from copydetect import CodeFingerprint, compare_files
-from copydetect.utils import filter_code, highlight_overlap
+from copydetect import CodeFingerprint
+from copydetect.utils import filter_code, get_copied_slices, get_token_coverage, hashed_kgrams, highlight_overlap
 
 from armstrong.grading.source import parse
 
@@ -87,15 +89,29 @@ def unfold(text: str) -> str:
         tree = parse(text)  # the import check's tree (one parse per file)
     except (SyntaxError, ValueError, RecursionError, MemoryError):
         return text
-    hidden = [
-        node.value
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Constant)
-        and isinstance(node.value, str)
-        and len(node.value) >= MIN_HIDDEN_CHARS
-        and _is_code(node.value)
-    ]
+    hidden = [literal for literal in _long_strings(tree) if _is_code(literal)]
     return "\n".join([text, *hidden])
+
+
+def _long_strings(tree: ast.AST) -> list[str]:
+    """The string constants of at least :data:`MIN_HIDDEN_CHARS` in ``tree``, in ``ast.walk``'s order.
+
+    ``ast.walk``'s breadth-first order, without its two generators a node (a third of its cost).
+    """
+    found, pending, AST, Constant = [], collections.deque([tree]), ast.AST, ast.Constant
+    while pending:
+        node = pending.popleft()
+        if type(node) is Constant:  # no node below a constant
+            if isinstance(node.value, str) and len(node.value) >= MIN_HIDDEN_CHARS:
+                found.append(node.value)
+            continue
+        for name in node._fields:
+            child = getattr(node, name, None)
+            if isinstance(child, AST):
+                pending.append(child)
+            elif type(child) is list:
+                pending.extend(item for item in child if isinstance(item, AST))
+    return found
 
 
 @functools.lru_cache(maxsize=1024)
@@ -131,33 +147,123 @@ def boilerplate_of(stub: str) -> tuple[int, ...]:
 class Fingerprint:
     """One document's copydetect fingerprint, compact: what a grading process sends the grader.
 
-    copydetect's ``CodeFingerprint`` keeps its hashes as NumPy scalars, which pickle a hundred
-    times slower than plain ints (12 ms for one submission). ``text`` is the document as
-    compared (:func:`unfold`); ``where`` maps each fingerprint (a hash) to its k-grams' starts in
-    ``filtered`` (copydetect's ``hash_idx``). The hashes are Python's ``hash()`` of the k-grams,
-    salted per interpreter: a fingerprint compares only with those of the same process or of
-    one forked from it (:mod:`armstrong.grading.slots`).
+    ``text`` is the document as compared (:func:`unfold`); ``hashes[i]`` is the fingerprint (a
+    hash) of the k-gram at ``positions[i]`` in ``filtered``, in copydetect's order (its
+    ``hash_idx``, flattened: :attr:`where`). As arrays, not copydetect's dict of NumPy scalars,
+    it pickles in a fraction of a millisecond and holds under half the memory (81 kB against
+    184 for a whole ``utils.py``; a batch keeps every submission's to its end). The hashes are
+    Python's ``hash()`` of the k-grams, salted per interpreter: a fingerprint compares only
+    with those of the same process or of one forked from it (:mod:`armstrong.grading.slots`).
     """
 
     text: str
     filtered: str
     offsets: np.ndarray
-    where: dict[int, list[int]]
+    hashes: np.ndarray
+    positions: np.ndarray
     coverage: float
 
     @classmethod
     def of(cls, found: CodeFingerprint) -> Fingerprint:
         """The compact form of copydetect's fingerprint."""
-        where = {int(h): [int(i) for i in idx] for h, idx in found.hash_idx.items()}
-        return cls(found.raw_code, found.filtered_code, np.asarray(found.offsets), where, float(found.token_coverage))
+        hashes = [int(h) for h, idx in found.hash_idx.items() for _ in idx]
+        positions = [int(i) for idx in found.hash_idx.values() for i in idx]
+        return cls(
+            found.raw_code,
+            found.filtered_code,
+            np.asarray(found.offsets),
+            np.array(hashes, dtype=np.int64),
+            np.array(positions, dtype=np.int64),
+            float(found.token_coverage),
+        )
+
+    @functools.cached_property
+    def keys(self) -> np.ndarray:
+        """The distinct fingerprints, sorted."""
+        return np.unique(self.hashes)
+
+    @property
+    def where(self) -> dict[int, list[int]]:
+        """Each fingerprint's k-gram positions (copydetect's ``hash_idx``), as plain ints."""
+        where: dict[int, list[int]] = {}
+        for value, position in zip(self.hashes.tolist(), self.positions.tolist(), strict=True):
+            where.setdefault(value, []).append(position)
+        return where
 
     def code_fingerprint(self) -> CodeFingerprint:
         """copydetect's own object again, for :func:`copydetect.compare_files`."""
         found = CodeFingerprint.__new__(CodeFingerprint)
         found.filename, found.raw_code, found.filtered_code = "utils.py", self.text, self.filtered
-        found.offsets, found.hashes, found.hash_idx = self.offsets, set(self.where), self.where
+        where = self.where
+        found.offsets, found.hashes, found.hash_idx = self.offsets, set(where), where
         found.k, found.token_coverage = NOISE_TOKENS, self.coverage
         return found
+
+
+def winnow_positions(hashes: np.ndarray, window: int) -> np.ndarray:
+    """copydetect's robust winnowing (``copydetect.pywinnow._winnow``, the same positions), without its per-hash loop.
+
+    copydetect 0.5.0's wheel has no C extension, so its Python loop ran over every k-gram with a
+    rescan of the window each time the minimum left it (2 ms a file). Its rule, read from that
+    loop: a window's selection is kept while it stays in the window and no hash is strictly below
+    it (a tie keeps the older one); a new hash strictly below it is selected; when the selection
+    leaves the window, the window's rightmost minimum is. Hashes are compared as float64, as
+    copydetect's buffer holds them. Each window's minimum and rightmost minimum are found with
+    NumPy; only the selections (about one k-gram in three) are stepped through here.
+
+    Examples
+    --------
+    >>> from copydetect.pywinnow import _winnow
+    >>> hashes = np.array([5, 3, 3, 9, 4, 4, 8, 1, 7, 7, 2])
+    >>> winnow_positions(hashes, 4).tolist() == _winnow(hashes, 4).tolist()
+    True
+    """
+    count = len(hashes)
+    if count == 0:
+        return np.zeros(0, dtype=np.int64)
+    values = np.concatenate([np.full(window - 1, np.inf), np.asarray(hashes).astype(np.float64)])
+    windows = np.lib.stride_tricks.sliding_window_view(values, window)  # row j: positions j - window + 1 .. j
+    minima = np.concatenate([[np.inf], windows.min(axis=1)])  # minima[j + 1]: window j's minimum
+    rightmost = (np.arange(count) - np.argmin(windows[:, ::-1], axis=1)).tolist()
+    below = np.flatnonzero(values[window - 1 :] < minima[:-1])  # a hash strictly below the window before it
+    after = np.append(below, count)[np.searchsorted(below, np.arange(count), side="right")].tolist()
+    selected = [0]  # the first hash is below the empty window's infinity
+    chosen = now = 0
+    while True:
+        leaves, lower = chosen + window, after[now]
+        if leaves <= lower and leaves < count:
+            now = leaves
+            chosen = rightmost[leaves]  # the new hash, if it is also strictly below
+        elif lower < count:
+            now = chosen = lower
+        else:
+            return np.array(selected, dtype=np.int64)
+        selected.append(chosen)
+
+
+def selected_hashes(code: str, boilerplate: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """copydetect's ``get_document_fingerprints(code, k, window, boilerplate)`` with :func:`winnow_positions`.
+
+    The same k-gram hashes (``copydetect.utils.hashed_kgrams``), selections and boilerplate
+    removal: each selected hash and its position (int64), in copydetect's order.
+    """
+    hashes = hashed_kgrams(code, NOISE_TOKENS)
+    if GUARANTEE_TOKENS - NOISE_TOKENS + 1 > 1:
+        positions = winnow_positions(hashes, GUARANTEE_TOKENS - NOISE_TOKENS + 1)
+        hashes = hashes[positions]
+    else:
+        positions = np.arange(len(hashes))
+    if len(boilerplate) > 0:  # as copydetect removes it (np.intersect1d's first indices, duplicates and all)
+        _, overlap, _ = np.intersect1d(hashes, boilerplate, return_indices=True, assume_unique=True)
+        positions, hashes = np.delete(positions, overlap), np.delete(hashes, overlap)
+    return hashes.astype(np.int64), positions.astype(np.int64)
+
+
+def _compact(text: str, code: str, offsets: np.ndarray, boilerplate: list[int]) -> Fingerprint:
+    """The fingerprint of ``text``, filtered by copydetect into ``code`` and ``offsets``."""
+    hashes, positions = selected_hashes(code, boilerplate)
+    coverage = get_token_coverage({0: positions}, NOISE_TOKENS, len(code))  # it reads only the positions
+    return Fingerprint(text, code, np.asarray(offsets), hashes, positions, float(coverage))
 
 
 @functools.lru_cache(maxsize=64)
@@ -175,17 +281,7 @@ def fingerprint(text: str, boilerplate: tuple[int, ...] = ()) -> Fingerprint | N
     """
     try:
         unfolded = unfold(text)
-        code, offsets = filtered(unfolded)
-        found = CodeFingerprint(
-            "utils.py",
-            NOISE_TOKENS,
-            GUARANTEE_TOKENS - NOISE_TOKENS + 1,
-            list(boilerplate),
-            False,
-            fp=io.StringIO(code),
-        )
-        found.raw_code, found.offsets = unfolded, offsets  # as if filtered there (filter=False took the text as given)
-        return Fingerprint.of(found)
+        return _compact(unfolded, *filtered(unfolded), list(boilerplate))
     except Exception:  # a file the lexer cannot read is left out, never the batch
         return None
 
@@ -249,7 +345,7 @@ def _filtered_piece(piece: str) -> tuple[str, np.ndarray]:
     return out, np.asarray(offsets, dtype=np.int64).reshape(-1, 2)
 
 
-def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
+def _kit_fingerprint(text: str, boilerplate: list[int]) -> Fingerprint:
     """The kit document's fingerprint, its token filtering kept in the user's cache.
 
     Pygments takes seconds on the whole library; the filtered text (copydetect's
@@ -270,18 +366,43 @@ def _kit_fingerprint(text: str, boilerplate: list[int]) -> CodeFingerprint:
             tmp.replace(path)
         except OSError:
             pass  # no cache here: the next batch filters again
-    found = CodeFingerprint(
-        "kit.py", NOISE_TOKENS, GUARANTEE_TOKENS - NOISE_TOKENS + 1, boilerplate, False, fp=io.StringIO(filtered)
-    )
-    found.raw_code, found.offsets = text, offsets  # as if filtered here (filter=False kept the text as given)
-    return found
+    return _compact(text, filtered, offsets, boilerplate)
 
 
-def _shared_counts(documents: list[CodeFingerprint]) -> np.ndarray:
+def compare_pair(a: Fingerprint, b: Fingerprint) -> tuple[Any, tuple[Any, Any], tuple[np.ndarray, np.ndarray]]:
+    """``copydetect.compare_files`` of two documents, the same numbers and slices, the shared k-grams found by NumPy.
+
+    copydetect's ``find_fingerprint_overlap`` makes an array for every shared hash (2 ms a pair of
+    whole files); its result is a multiset of positions, which ``get_copied_slices`` sorts, so
+    the positions of ``a`` whose hash ``b`` has, in any order, give the same slices.
+
+    Examples
+    --------
+    >>> from copydetect import compare_files
+    >>> body = "def f(a, b):\\n" + "".join(f"    a = a * {i} - b\\n" for i in range(12))
+    >>> x, y = fingerprint(body), fingerprint(body + "    return a\\n")
+    >>> compare_pair(x, y)[1] == compare_files(x.code_fingerprint(), y.code_fingerprint())[1]
+    True
+    """
+    slices_a = get_copied_slices(a.positions[np.isin(a.hashes, b.keys)], NOISE_TOKENS)
+    slices_b = get_copied_slices(b.positions[np.isin(b.hashes, a.keys)], NOISE_TOKENS)
+    if len(slices_a[0]) == 0:
+        return 0, (0, 0), (np.array([]), np.array([]))
+    overlap_a, overlap_b = np.sum(slices_a[1] - slices_a[0]), np.sum(slices_b[1] - slices_b[0])
+    share_a = overlap_a / a.coverage if len(a.filtered) > 0 else 0
+    share_b = overlap_b / b.coverage if len(b.filtered) > 0 else 0
+    for found, slices in ((a, slices_a), (b, slices_b)):  # to positions in the unfiltered text, as copydetect does
+        if len(found.offsets) > 0:
+            where = np.clip(np.searchsorted(found.offsets[:, 0], slices), 0, found.offsets.shape[0] - 1)
+            slices += found.offsets[:, 1][where]
+    return overlap_a, (share_a, share_b), (slices_a, slices_b)
+
+
+def _shared_counts(documents: list[Fingerprint]) -> np.ndarray:
     """How many fingerprints each pair of documents shares (a sparse product: no n^2 set intersections)."""
     from scipy.sparse import csr_matrix
 
-    hashes = [np.fromiter(d.hashes, dtype=np.int64, count=len(d.hashes)) for d in documents]
+    hashes = [d.keys for d in documents]
     every = np.concatenate(hashes) if hashes else np.zeros(0, np.int64)
     columns = np.unique(every, return_inverse=True)[1].ravel()
     rows = np.repeat(np.arange(len(documents)), [len(h) for h in hashes])
@@ -329,12 +450,12 @@ def compare(
     texts = {sid: found.text for sid, found in compact.items()}
     # One document per distinct text: identical files are ranked and compared once.
     distinct: dict[str, int] = {}
-    documents: list[CodeFingerprint] = []
+    documents: list[Fingerprint] = []
     row = {}
     for sid, found in compact.items():
         if found.text not in distinct:
             distinct[found.text] = len(documents)
-            documents.append(found.code_fingerprint())
+            documents.append(found)
         row[sid] = distinct[found.text]
     owners: dict[str, str] = {}
     if kit:
@@ -352,7 +473,7 @@ def compare(
     compared: dict[tuple[int, int], tuple[float, tuple[np.ndarray, np.ndarray]]] = {}
     matches = {}
     for index, sid in enumerate(names):
-        if sid == KIT or documents[row[sid]].token_coverage == 0:
+        if sid == KIT or documents[row[sid]].coverage == 0:
             continue  # nothing beyond the stub: nothing to compare
         # Shared fingerprints rank the candidates cheaply; only the few nearest get
         # copydetect's full comparison.
@@ -363,7 +484,7 @@ def compare(
         for other in nearest:
             pair = (row[sid], rows[other])
             if pair not in compared:
-                _, (share, _), slices = compare_files(documents[pair[0]], documents[pair[1]])
+                _, (share, _), slices = compare_pair(documents[pair[0]], documents[pair[1]])
                 compared[pair] = float(share), (np.asarray(slices[0]), np.asarray(slices[1]))
             share, slices = compared[pair]
             if best is None or share > best.score:

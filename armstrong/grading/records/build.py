@@ -7,14 +7,15 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import math
 from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from armstrong.markers.tag import T_EE_TAG
-from armstrong.transforms import rotation_from_axis_angle
 
+_I3 = np.eye(3)  # read only: a term of a sum, never changed
 _CASE_MOUNT: contextvars.ContextVar[np.ndarray] = contextvars.ContextVar("case_mount", default=T_EE_TAG)
 
 
@@ -73,9 +74,10 @@ def T(R: Any, t: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
     >>> T(2 * np.eye(3), [1, 2, 3])[:, 3]
     array([1., 2., 3., 1.])
     """
-    M = np.eye(4)
+    M = np.zeros((4, 4))  # np.eye's bits, at a tenth of its cost (thousands a student)
     M[:3, :3] = R
     M[:3, 3] = np.ravel(t)
+    M[3, 3] = 1.0
     return M
 
 
@@ -123,11 +125,32 @@ def from_euler(angles: Any) -> np.ndarray:
     )
 
 
+def rotation_of(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula for a finite rotation vector ``w`` (3,), radians, unchecked.
+
+    The very arithmetic of :func:`armstrong.transforms.rotation_from_axis_angle`, so the same
+    bits, without converting and checking its input (a third of its cost).
+
+    Examples
+    --------
+    >>> from armstrong.transforms import rotation_from_axis_angle
+    >>> w = np.array([0.3, -1.2, 0.5])
+    >>> rotation_of(w).tobytes() == rotation_from_axis_angle(w).tobytes()
+    True
+    """
+    theta = math.sqrt(w.dot(w))  # np.linalg.norm's own arithmetic for a float vector, without its dispatch
+    if theta < 1e-12:
+        return np.eye(3)
+    k = w / theta
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return _I3 + np.sin(theta) * K + (1.0 - np.cos(theta)) * (K @ K)
+
+
 def random_rotation(rng: np.random.Generator, max_deg: float = 180.0) -> np.ndarray:
     """A random rotation: a uniformly random axis, an angle up to ``max_deg`` (at least a few deg)."""
     axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    return rotation_from_axis_angle(axis * np.deg2rad(rng.uniform(min(5.0, max_deg / 2), max_deg)))
+    axis /= math.sqrt(axis.dot(axis))
+    return rotation_of(axis * np.deg2rad(rng.uniform(min(5.0, max_deg / 2), max_deg)))
 
 
 def random_transform(rng: np.random.Generator, reach_mm: float = 400.0) -> np.ndarray:
@@ -193,7 +216,7 @@ def rotation_means(rotations: Any) -> list[np.ndarray]:
     karcher = chordal
     for _ in range(30):
         step = np.mean([log_rotation(karcher.T @ R) for R in Rs], axis=0)
-        karcher = karcher @ rotation_from_axis_angle(step)
+        karcher = karcher @ rotation_of(step)
         if np.linalg.norm(step) < 1e-13:
             break
     return [chordal, markley, summed, karcher]
@@ -201,6 +224,15 @@ def rotation_means(rotations: Any) -> list[np.ndarray]:
 
 def log_rotation(R: np.ndarray) -> np.ndarray:
     """The rotation vector (axis times angle, radians) of a rotation, unchecked."""
-    from armstrong.transforms import axis_angle_from_rotation
+    # The very arithmetic of armstrong.transforms.axis_angle_from_rotation (and its rotation_angle),
+    # so the same bits, without its two conversions and checks of R (most of its cost).
+    R = np.asarray(R, dtype=float)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    theta = float(np.arctan2(math.sqrt(v.dot(v)) / 2, (np.trace(R) - 1.0) / 2.0))
+    if theta < 1e-12:
+        return np.zeros(3)
+    if np.pi - theta < 1e-6:  # near a half turn (rare): the checked function's own branch
+        from armstrong.transforms import axis_angle_from_rotation
 
-    return axis_angle_from_rotation(R)
+        return axis_angle_from_rotation(R)
+    return v / (2 * np.sin(theta)) * theta

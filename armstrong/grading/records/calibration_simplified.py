@@ -36,10 +36,11 @@ def _rig(rng: np.random.Generator, count: int, T_ee_tag: np.ndarray | None = Non
         rot_z(rng.uniform(-0.6, 0.6)) @ rot_x(np.deg2rad(rng.uniform(115, 145))),
         [rng.uniform(150, 300), rng.uniform(250, 400), rng.uniform(300, 450)],
     )
+    T_camera_base = inverse(T_base_camera)
     poses, pose_Rs, pose_ts = [], [], []
     for _ in range(count):
         p = pose(rng.uniform(170, 290), rng.uniform(-90, 90), rng.uniform(0, 120), rng.uniform(-60, 60))
-        T_camera_tag = inverse(T_base_camera) @ T(Rz(p["r"]), xyz(p)) @ T_ee_tag
+        T_camera_tag = T_camera_base @ T(Rz(p["r"]), xyz(p)) @ T_ee_tag
         poses.append(p)
         # A rough detector (1-2.5 deg, ~2 mm): enough spread that averaging the matrices
         # entry by entry, or using one sample, shows.
@@ -60,6 +61,12 @@ def _estimates(poses, pose_Rs, pose_ts, *, invert_detection=True, invert_mount=F
 def _euler_mean(estimates) -> np.ndarray:
     angles = np.mean([euler(M[:3, :3]) for M in estimates], axis=0)
     return T(from_euler(angles), np.mean([M[:3, 3] for M in estimates], axis=0))
+
+
+def _proper_means(estimates) -> list[np.ndarray]:
+    """Each proper rotation mean of the samples' estimates, with their mean translation."""
+    t = np.mean([M[:3, 3] for M in estimates], axis=0)
+    return [T(R, t) for R in rotation_means(estimates)]
 
 
 RECORD = Record(
@@ -90,9 +97,7 @@ RECORD = Record(
     ],
     random=lambda rng: _rig(rng, int(rng.integers(3, 10))),
     # the workshop's angle average is the reference; a proper rotation mean is right too
-    accept=lambda E, *args: [
-        T(R, np.mean([M[:3, 3] for M in _estimates(*args)], axis=0)) for R in rotation_means(_estimates(*args))
-    ],
+    accept=lambda E, *args: _proper_means(_estimates(*args)),
     mistakes=[
         Mistake(
             "detection_not_inverted",

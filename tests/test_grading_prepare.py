@@ -1,0 +1,178 @@
+"""Issue #18 item 11, fourth round: a submission graded cheaper, to the same results.
+
+Each shortcut (the preparation's unchecked constructions, the reference's arguments without
+their text, the call's text written directly, the mistakes' answers computed as read, the
+channel's one-pass number check, the judge's exact-match pass, the feedback's number text) is
+pinned here to the long way it replaces. Throughput is measured by
+``benchmarks/bench_grading.py``, never timed here.
+"""
+
+import json
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from armstrong.grading import publish
+from armstrong.grading.cases import packed_json
+from armstrong.grading.harness import decode_input, encode_input
+from armstrong.grading.hidden import expected_values, random_tests
+from armstrong.grading.records import build, calibration_simplified, click_and_go, solve_three_pose_eye_in_hand
+from armstrong.transforms import axis_angle_from_rotation, invert, make_transform, rotation_from_axis_angle
+
+numbers = st.floats(allow_nan=True, allow_infinity=True) | st.integers(-(10**6), 10**6)
+arrays = hnp.arrays(
+    np.float64, hnp.array_shapes(min_dims=0, max_dims=3, max_side=5), elements=st.floats(allow_nan=True)
+)
+poses = st.fixed_dictionaries({k: numbers for k in "xyzr"})
+plain = st.recursive(
+    st.none() | st.booleans() | numbers | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=3), inner, max_size=3),
+    max_leaves=6,
+)
+rigs = st.fixed_dictionaries({"scripted_rig": st.dictionaries(st.text(max_size=4) | st.integers(0, 9), plain)})
+
+
+def _nested(leaves):
+    return st.recursive(leaves, lambda inner: st.tuples(inner, inner) | st.tuples(inner), max_leaves=4)
+
+
+arguments = _nested(numbers | arrays | poses | rigs)  # what a case's text holds
+live = _nested(numbers | arrays | poses)  # what the reference receives (a rig's world is built from its spec)
+
+
+def _prepared(students):
+    """Every random case's text and the bits of every expected value, for ``students``."""
+    found = {}
+    for student in students:
+        tests = random_tests(student)
+        expected = expected_values(tests)
+        for test in tests:
+            for case in test.cases:
+                value = expected[case.id]
+                full = value.alternatives()
+                found[case.id + student] = (
+                    case.wire,
+                    np.asarray(value.value).tobytes(),
+                    [(key, np.asarray(m).tobytes()) for key, m in full.mistakes],
+                    [np.asarray(a).tobytes() for a in full.accepted],
+                )
+    return found
+
+
+def test_the_cheaper_preparation_gives_the_long_way_s_bits(monkeypatch):
+    """Unchecked matrices, Rodrigues and rotation logarithms, and the arguments without their text, change
+    no bit of any case, of its mistakes' answers or of the other right answers (a proper rotation mean's)."""
+    students = ("alice", "s0042", "0")
+    quick = _prepared(students)
+    monkeypatch.setattr(build, "T", make_transform)
+    monkeypatch.setattr(build, "rotation_of", rotation_from_axis_angle)
+    monkeypatch.setattr(build, "log_rotation", axis_angle_from_rotation)
+    for module in (calibration_simplified, click_and_go):
+        monkeypatch.setattr(module, "T", make_transform)
+    monkeypatch.setattr(calibration_simplified, "inverse", invert)
+    monkeypatch.setattr(solve_three_pose_eye_in_hand, "inverse", invert)
+    monkeypatch.setattr(publish, "received", lambda value: decode_input(encode_input(value, packed=True)))
+    assert _prepared(students) == quick
+
+
+@settings(max_examples=300, deadline=None)
+@given(arguments)
+def test_a_case_s_text_is_json_s_text_of_its_packed_form(value):
+    assert packed_json(value) == json.dumps(encode_input(value, packed=True))
+
+
+def _same(a, b):
+    if isinstance(a, np.ndarray):
+        flags = ("C_CONTIGUOUS", "WRITEABLE", "OWNDATA")
+        return (
+            type(b) is np.ndarray
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and a.tobytes() == b.tobytes()
+            and all(a.flags[f] == b.flags[f] for f in flags)
+        )
+    if isinstance(a, list):
+        return type(b) is list and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return type(a) is type(b) and repr(a) == repr(b)  # a float or a Pose: -0.0 and NaN alike
+
+
+@settings(max_examples=300, deadline=None)
+@given(live | arrays.map(lambda a: a.T))
+def test_the_reference_receives_what_a_worker_receives(value):
+    """The reference's arguments: the worker's decoding of the packed text, the same types, bits and flags."""
+    assert _same(decode_input(json.loads(packed_json(value))), publish.received(value))
+
+
+def test_a_wrong_answer_computes_the_mistakes_only_up_to_the_one_it_made(monkeypatch):
+    """Old code: the first wrong answer of a random case computed every mistake's answers (nine for this one)."""
+    from armstrong.grading.diagnose import judge_value
+    from armstrong.grading.harness import encode_output
+    from armstrong.grading.records import load_records
+
+    record = load_records()["get_robot_base_to_camera"]
+    case = next(c for t in random_tests("alice") if t.exercise == record.name for c in t.cases)
+    expected = expected_values([t for t in random_tests("alice") if t.exercise == record.name])[case.id]
+    first = record.mistakes[0]
+    answer = first.variant(expected.value, *case.args)
+    made, real = [], publish._forms
+    monkeypatch.setattr(publish, "_forms", lambda result: made.append(result) or real(result))
+    verdict = judge_value(expected, encode_output(answer), hidden=True)
+    assert verdict.mistake == first.key
+    assert len(made) == 1 < len(record.mistakes)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.floats() | st.integers(-(2**1100), 2**1100) | st.sampled_from(["nan", "inf", "-inf", "x"]), max_size=20)
+)
+def test_a_result_s_numbers_are_checked_as_one_by_one(data):
+    """The channel's shortcut for plain finite floats accepts and refuses what checking each number does."""
+    from armstrong.grading.channel import ProtocolViolation, _number, _numbers
+
+    def outcome(check):
+        try:
+            return [repr(x) for x in check(list(data))]
+        except ProtocolViolation as exc:
+            return str(exc)
+
+    assert outcome(_numbers) == outcome(lambda items: [_number(x) for x in items])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(["transform", "rotation", "point", "points", "dict", "affine", "array"]),
+    hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=2, max_side=4), elements=st.floats(-1e3, 1e3)),
+    st.data(),
+)
+def test_an_answer_equal_to_the_reference_s_numbers_gets_the_long_way_s_verdict(kind, value, data):
+    """The judge's shortcut for the reference's very numbers: the verdict the tolerances give, whatever the shape."""
+    from armstrong.grading.diagnose import Expected, judge_value
+    from armstrong.grading.harness import encode_output
+
+    keys = tuple(f"k{i}" for i in range(value.size)) if kind == "dict" else ()
+    expected = Expected(kind, value, keys=keys)
+    answer = data.draw(st.sampled_from([value, value.reshape(-1), value.reshape(-1, 1), value.T]))
+    sent = encode_output(answer)
+    long_way = {**sent, "data": tuple(sent["data"])}  # a tuple is never the shortcut's list: judged in full
+    a, b = judge_value(expected, sent), judge_value(expected, long_way)
+    assert (a.passed, a.mistake, a.detail) == (b.passed, b.mistake, b.detail)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    hnp.arrays(
+        np.float64, hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4), elements=st.floats()
+    ).filter(
+        lambda array: array.size <= 16  # larger ones are named by their shape
+    )
+)
+def test_an_input_is_shown_as_numpy_writes_it(array):
+    """Feedback's inputs: NumPy's text of the rounded numbers on one line, NaN, infinities and empty arrays too."""
+    from armstrong.grading.cases import show
+
+    text = np.array2string(
+        np.round(array, 4) + 0.0, separator=", ", max_line_width=10_000, formatter={"float": "{:g}".format}
+    )
+    assert show(array) == " ".join(text.split())
