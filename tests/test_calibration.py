@@ -306,7 +306,7 @@ def test_collection_on_the_simulator_calibrates_accurately(seed, tmp_path):
     )
     dobot.close()
     assert len(log.samples) >= 9
-    result = calibrate(log.samples, intrinsics=intr, tag_size_mm=tag_size)
+    result = calibrate(log.samples, intrinsics=intr, tag_size_mm=tag_size, facts=log.facts)
     rotation_deg, translation_mm = pose_error(result.T_base_camera, world.rig.T_base_camera)
     assert rotation_deg < 0.5 and translation_mm < 3.0, (rotation_deg, translation_mm)
     # The file alone re-solves to the same answer (offline).
@@ -383,7 +383,7 @@ def test_the_weighted_refinement_reaches_the_cramer_rao_floor():
         fit = calibration.refine_with_uncertainty(
             samples, mean_transform(calibration.per_sample_transforms(samples, EX)), INTR, rig.tag_size_mm, EX
         )
-        errors.append(pose_error(fit.T_base_camera, rig.T_base_camera))
+        errors.append(pose_error(fit.T_weighted, rig.T_base_camera))  # the fit the floor is of
         floors.append((fit.floor["rotation_deg"], fit.floor["translation_mm"]))
         sigmas.append(fit.corner_sigma_px)
     rms_error = np.sqrt(np.mean(np.square(errors), axis=0))

@@ -76,10 +76,11 @@ class CalibrationResult:
         ``"refined"``, ``"rotation_mean"``.
     estimates : dict of str to numpy.ndarray
         Every estimate: ``"naive"`` (the workshop's average), ``"rotation_mean"`` and
-        ``"refined"`` (when run): the weighted fit, or, when the verdict names a mount or arm
-        fault (:data:`FREED_BY_CODE`), the diagnostic fit with that fault's parameters freed
-        (:func:`~armstrong.calibration.refinement.refit_freeing`); the weighted fit is then
-        ``"weighted"``.
+        ``"refined"`` (when run): the diagnostic fit under the rig's tolerances
+        (:attr:`~armstrong.calibration.refinement.Refinement.T_base_camera`), or, when the verdict
+        names a fault of :data:`FREED_BY_CODE`, that fit with the fault's parameters freed
+        (:func:`~armstrong.calibration.refinement.refit_freeing`); the weighted fit (every
+        parameter nominal) is then ``"weighted"``.
     samples : list of Sample
         All samples given.
     used : numpy.ndarray of bool, shape (N,)
@@ -230,7 +231,7 @@ def calibrate(
         uncertainty = refinement.uncertainty
         freed = [name for f in systematic for name in FREED_BY_CODE.get(f.code, ())]
         if freed:
-            estimates["weighted"] = refinement.T_base_camera
+            estimates["weighted"] = refinement.T_weighted
             estimates["refined"], uncertainty = refit_freeing(
                 kept, refinement, freed, intrinsics, tag_size_mm, ex, tolerances=tolerances
             )
@@ -240,13 +241,16 @@ def calibrate(
             fitted = kept if name in ("refined", "weighted") else chosen
             errors = reprojection_errors(fitted, T, intrinsics, tag_size_mm, ex)
             reprojection[name] = float(np.sqrt(np.mean(errors**2)))
+    if refinement is not None:
+        weighted = reprojection_errors(kept, refinement.T_weighted, intrinsics, tag_size_mm, ex)
+        weighted_px = float(np.sqrt(np.mean(weighted**2)))
     verdict = quality_verdict(
         [s for s, u in zip(samples, used, strict=True) if u],
         rot[used],
         trans[used],
         outliers[used],
-        # the weighted fit's: the freed fit's pose fits the corners only with its mount or arm
-        reprojection_px=reprojection.get("weighted", reprojection.get("refined")),
+        # the weighted fit's: the refined pose fits the corners only with its nuisance parameters
+        reprojection_px=weighted_px if refinement is not None else reprojection.get("refined"),
         stale=stale,
         systematic=systematic,
     )

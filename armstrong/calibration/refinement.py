@@ -17,17 +17,21 @@ Cramér-Rao bound, since the noise is estimated from the very residuals
 :attr:`Refinement.frame_floor` is the Cramér-Rao bound of the random errors alone (frame noise
 and the arm's pose error): what the weighted fit would reach if the poses had no bias.
 
-A second fit (``_diagnose``) frees what a careful lab only knows to a tolerance
-(:data:`LAB_TOLERANCES`): the focal length, the principal point, the tag's printed scale and
-tilt, the mount, the arm's zero offsets and link lengths, the lens's radial distortion (an
+A second fit (:mod:`armstrong.calibration.diagnosis`) frees what a careful lab only knows to a
+tolerance (:data:`LAB_TOLERANCES`): the focal length, the principal point, the tag's printed scale
+and tilt, the mount, the arm's zero offsets and link lengths, the lens's radial distortion (an
 extra ``k1`` on the undistorted corners), the depth's scale. Its estimates tell the verdict which
-of them the data show. The refined estimate takes them as known, so its 95 % bound adds to the
-noise the bias they cause ("consider" covariance), each parameter entering with its mean square
-given the data: its estimate squared plus its variance in the diagnostic fit. Where the data say
-little, that is its tolerance; where they pin it down, it is the value they show (a fault beyond
-tolerance enters at its size). Over rigs within tolerance it averages to the tolerance squared,
-so the bound holds on about 95 % of them; bounding each parameter by the larger of its tolerance
-and its estimate instead counts each estimate's own scatter as bias, and holds on all of them.
+of them the data show. With depth images (:data:`MIN_DEPTH_SAMPLES`) the **refined estimate** is
+that fit again at the fitted noise, under the rig's tolerances as priors, and its 95 % bound is the
+fit's posterior covariance of the pose: each parameter's uncertainty given the data (its tolerance
+where the data say little) is in it. The weighted fit (:attr:`Refinement.T_weighted`) holds them
+all at their nominal values instead, so a focal length off by a fraction moves its camera along
+the view by that fraction of the tag's distance (0.5 % at 360 mm: 1.8 mm), a fault the verdict
+need not name to be taken out. Without depth images the focal length and the distance are barely
+told apart: the refined estimate is the weighted fit, and its bound adds to the noise the bias the
+parameters it takes as known cause ("consider" covariance), each entering with its mean square
+given the data (its estimate squared plus its variance in the diagnostic fit), which averages to
+its tolerance squared over rigs within tolerance and grows to the value the data show beyond it.
 """
 
 from __future__ import annotations
@@ -63,6 +67,9 @@ from armstrong.transforms import as_transform, invert
 #: that sub-pixel effects no model holds (the lens's residual, blur) are not called outliers;
 #: a sample 5 mm off is about 6 px off.
 CHI2_SIGMA_FLOOR_PX = 0.2
+#: With the depth image's distance on at least this many samples the refined estimate is the
+#: diagnostic fit under the rig's tolerances (it tells the focal length from the distance).
+MIN_DEPTH_SAMPLES = 3
 
 
 @dataclass
@@ -72,10 +79,13 @@ class Refinement:
     Attributes
     ----------
     T_base_camera : numpy.ndarray, shape (4, 4)
-        The weighted least-squares estimate (mm).
+        The refined estimate (mm): with depth images, the diagnostic fit's pose under the rig's
+        tolerances at the fitted noise; without them (or the diagnostic fit), the weighted fit's.
     covariance : numpy.ndarray, shape (6, 6)
-        Of its error ``(rotation vector rad, translation mm)``: noise, scaled by the residuals,
-        plus the bias of the parameters it takes as known (their mean square given the data).
+        Of its error ``(rotation vector rad, translation mm)``: with depth images that fit's
+        posterior (the noise, scaled by the residuals, and every parameter of :data:`NUISANCE`
+        under its tolerance); without, the weighted fit's plus the bias of the parameters it takes
+        as known (their mean square given the data).
     floor : dict
         The least-squares covariance of the same data at the noise the residuals show (the
         noise alone, no tolerances), as RMS ``rotation_deg`` and ``translation_mm``.
@@ -98,6 +108,9 @@ class Refinement:
         The arm's pose error per axis the residuals show (mm, 1 sigma; fitted, not the datasheet's).
     sample_variance_px2 : numpy.ndarray, shape (N, 2), optional
         Per sample, its mean corners' variance along and across the diagonal (px^2) in the weights.
+    T_weighted : numpy.ndarray, shape (4, 4), optional
+        The weighted fit of the pose alone, every parameter of :data:`NUISANCE` at its nominal value
+        (mm): what :attr:`floor` is the covariance of.
     """
 
     T_base_camera: np.ndarray
@@ -111,6 +124,7 @@ class Refinement:
     frame_floor: dict[str, float] | None = None
     arm_sigma_mm: float = ARM_SIGMA_MM
     sample_variance_px2: np.ndarray | None = None
+    T_weighted: np.ndarray | None = None
 
 
 def _corner_model(samples: Sequence[Sample], tag_size_mm: float, ex: Exercises | None) -> tuple[np.ndarray, np.ndarray]:
@@ -236,8 +250,11 @@ def refine_with_uncertainty(
        (its unknowns discounted), the frame noise over each pose's frames added where known.
     4. The weighted fit of the pose alone: ``scipy.optimize.least_squares`` of the whitened
        residuals ``L_i (detected - predicted)``, ``L_i^T L_i = Sigma_i^-1`` (:func:`sample_covariance`).
-    5. Its least-squares covariance at that noise (:attr:`Refinement.floor`) plus the bias of the
-       parameters it takes as known (consider covariance): the 95 % bounds.
+       (:attr:`Refinement.T_weighted`); its least-squares covariance is :attr:`Refinement.floor`.
+    5. With depth images, the refined estimate: the diagnostic fit again at that noise, under the
+       rig's tolerances (``tolerances``) as priors; its posterior covariance of the pose gives the
+       95 % bounds. Without, the weighted fit, its least-squares covariance plus the bias of the
+       parameters it takes as known (consider covariance).
 
     Parameters
     ----------
@@ -253,9 +270,9 @@ def refine_with_uncertainty(
         ``k_i``; the per-pose bias is fitted on top and never divided (:attr:`Refinement.noise`,
         :attr:`Refinement.frame_floor`).
     tolerances : dict of str to float, optional
-        The rig's own 1-sigma tolerances on :data:`NUISANCE` for the bounds (default
-        :data:`LAB_TOLERANCES`; 0: known exactly, e.g. the simulator's ``ideal`` rig). The
-        diagnostic fit and the verdict keep the lab's.
+        The rig's own 1-sigma tolerances on :data:`NUISANCE` for the refined estimate and its
+        bounds (default :data:`LAB_TOLERANCES`; 0: known exactly, e.g. the simulator's ``ideal``
+        rig, whose refined estimate is then the weighted fit's). The verdict keeps the lab's.
 
     Returns
     -------
@@ -309,20 +326,31 @@ def refine_with_uncertainty(
         frame_only = _Noise(np.broadcast_to(frame_var, (model.n, 2)), noise.arm_mm)
         J_f = np.einsum("nij,njk->nik", _weights(model, pose, frame_only), _raw_jacobian(model, pose)).reshape(-1, 6)
         frame_floor = _rms(np.linalg.inv(J_f.T @ J_f))
-    if diagnose_fit:
-        # Consider covariance: the bias the parameters the pose fit takes as known cause. Each enters
-        # with its mean square given the data (estimate^2 + variance), which averages to its
-        # tolerance^2 over rigs within tolerance and grows to the value the data show beyond it.
-        # (max(tolerance, |estimate|) counted every estimate's scatter as bias: 100 % coverage.)
+    T_refined = model.camera_pose(pose)
+    prior = _PRIOR if tolerances is None else prior_for(tolerances)
+    if diagnose_fit and np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
+        # The refined estimate: the diagnostic fit under the rig's tolerances at the fitted noise, its
+        # posterior the bounds. Held at their nominal values (the weighted fit), the focal length and
+        # the others move the camera by their error times its distance, ~2 mm at 0.5 % focal; the
+        # depth images tell that from a camera farther away (docs/methods.md, "The focal length").
+        declared, posterior = _diagnose_with_covariance(model, at[0], noise, prior)
+        T_refined, covariance = model.camera_pose(declared.x[:6]), posterior[:6, :6]
+    elif diagnose_fit:
+        # Without depth images the focal length and the camera's distance are barely told apart, so
+        # freeing them costs a rig at its nominal values more than it gains: the weighted fit, its
+        # bounds widened by the bias the parameters it takes as known cause (consider covariance).
+        # Each enters with its mean square given the data (estimate^2 + variance), which averages to
+        # its tolerance^2 over rigs within tolerance and grows to the value the data show beyond it.
         if tolerances is not None:  # the rig's own tolerances: the same fit under them as priors
-            declared = _diagnose(model, at[0], noise, prior_for(tolerances))
+            declared = _diagnose(model, at[0], noise, prior)
             estimate, spread = declared.x[6:], declared.spread
         J_n = _jacobian(lambda n: whitened(pose, np.r_[n, 0.0]), np.zeros(len(NUISANCE) - 1), _NUISANCE_STEPS[:-1])
         sensitivity = -covariance @ J.T @ J_n
         mean_square = estimate[:-1] ** 2 + spread[:-1] ** 2
         covariance = covariance + sensitivity @ np.diag(mean_square) @ sensitivity.T
     return Refinement(
-        T_base_camera=model.camera_pose(pose),
+        T_base_camera=T_refined,
+        T_weighted=model.camera_pose(pose),
         covariance=covariance,
         floor=floor,
         uncertainty=joint_bounds(covariance),
@@ -386,11 +414,10 @@ def refit_freeing(
 ) -> tuple[np.ndarray, dict[str, float]]:
     """The diagnostic fit again, with ``names`` (of :data:`NUISANCE`) no longer held to their tolerance.
 
-    For a fault the verdict names: the weighted fit takes the mount and the arm's poses as
-    known, so their error goes into its pose; the diagnostic fit estimates them, but its
-    tolerance prior pulls a fault far beyond tolerance back towards zero (and its bounds with
-    it). Each of ``names`` gets a prior of three times the size ``refinement`` saw (at least
-    its tolerance), so the data decide its value.
+    For a fault the verdict names: the refined estimate holds each parameter to its tolerance
+    prior, which pulls a fault far beyond tolerance back towards zero (and its bounds with it).
+    Each of ``names`` gets a prior of three times the size ``refinement`` saw (at least its
+    tolerance), so the data decide its value.
 
     Parameters
     ----------
