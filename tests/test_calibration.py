@@ -48,14 +48,27 @@ def _the_lab_s_mount_on_every_rig(tmp_path_factory, monkeypatch):
 
 
 def synthetic_samples(
-    seed, n, *, pixel_noise=0.3, arm_sigma_mm=0.0, shift_index=None, shift_mm=(0.0, 0.0, 0.0), errors=None, k1=0.0
+    seed,
+    n,
+    *,
+    pixel_noise=0.3,
+    arm_sigma_mm=0.0,
+    shift_index=None,
+    shift_mm=(0.0, 0.0, 0.0),
+    errors=None,
+    k1=0.0,
+    focal=0.0,
+    depth_bias=None,
 ):
     """Samples of a rig with perfectly known truth: projected corners + noise, pose by IPPE (as the detector).
 
     ``arm_sigma_mm``: the arm stops off its reported position by this much per axis;
     ``shift_index``: that sample's photo is taken ``shift_mm`` further off (a stale frame);
     ``errors``: the rig's true mount and tag size (``SimErrors``; default the drawing's);
-    ``k1``: a radial distortion the corners keep (``x (1 + k1 r^2)`` on normalised coordinates).
+    ``k1``: a radial distortion the corners keep (``x (1 + k1 r^2)`` on normalised coordinates);
+    ``focal``: the true focal length is the reported one times ``1 + focal``;
+    ``depth_bias``: if given, each sample gets the depth image's distance to the tag, this fraction
+    too far, with 1 mm of noise (else none).
     """
     import cv2
 
@@ -74,7 +87,7 @@ def synthetic_samples(
         p = transform_points(T_camera_tag, corners)
         xy = p[:, :2] / p[:, 2:3]
         xy = xy * (1.0 + k1 * np.sum(xy**2, axis=1, keepdims=True))
-        px = np.column_stack([INTR.fx * xy[:, 0] + INTR.ppx, INTR.fy * xy[:, 1] + INTR.ppy])
+        px = np.column_stack([INTR.fx * (1 + focal) * xy[:, 0] + INTR.ppx, INTR.fy * (1 + focal) * xy[:, 1] + INTR.ppy])
         if np.any(np.isnan(px)) or px.min() < 40 or px[:, 0].max() > 1240 or px[:, 1].max() > 680:
             continue
         px = px + rng.normal(0.0, pixel_noise, px.shape)
@@ -88,6 +101,7 @@ def synthetic_samples(
                 pose_t_m=tvec.ravel() / 1000.0,
                 corners_px=px,
                 center_px=px.mean(axis=0),
+                tag_depth_mm=np.nan if depth_bias is None else p[:, 2].mean() * (1 + depth_bias) + rng.normal(0, 1.0),
             )
         )
     return rig, samples
@@ -669,3 +683,44 @@ def test_every_planned_pose_passes_the_arm_s_safety_check_as_it_is_sent():
     for seed in (147, 210, 298, *range(20)):
         for pose in plan_poses(12, seed=seed, visible=None):
             check_target(*pose)  # raises UnsafeTargetError on a pose the arm would refuse
+
+
+def focal_rig_samples(seed, focal, depth_bias=0.0):
+    """A rig whose true focal length is ``focal`` off the reported one, with depth images ``depth_bias`` off."""
+    return synthetic_samples(seed, 15, pixel_noise=0.2, arm_sigma_mm=0.055, focal=focal, depth_bias=depth_bias)
+
+
+def test_a_focal_error_moves_the_weighted_fit_along_the_view_and_the_refined_estimate_takes_it_out():
+    # A focal length 0.5 % too short in the intrinsics makes every view look 0.5 % nearer: the weighted
+    # fit (the intrinsics as given) moves the camera along its own axis by about 0.5 % of the tags'
+    # distance. The depth images (off within the lab's 0.8 %) and the arm's motion along the view tell
+    # that from a nearer camera, and the refined estimate frees the focal length under its tolerance. It
+    # is not named (0.5 % is not 3 sigma here) and the depth scale is confounded with it (a depth image
+    # 0.8 % too near, on seed 60, leaves the refined estimate worse), but over rigs it takes most of it out.
+    depth_biases = np.random.default_rng(2020).uniform(-0.008, 0.008, 8)
+    weighted, refined, inside = [], [], 0
+    for seed, depth_bias in zip(range(60, 68), depth_biases, strict=True):
+        rig, samples = focal_rig_samples(seed, 0.005, depth_bias)
+        result = calibrate(samples, intrinsics=INTR, tag_size_mm=rig.tag_size_mm, ex=EX)
+        T_true = rig.T_base_camera
+        distance = np.mean([s.tag_depth_mm for s in samples])
+        offset = T_true[:3, :3].T @ (result.refinement.T_weighted[:3, 3] - T_true[:3, 3])  # camera frame
+        assert 0.6 * 0.005 * distance < offset[2] < 1.4 * 0.005 * distance, (offset, distance)  # toward the tag
+        assert abs(offset[2]) > 0.8 * np.linalg.norm(offset)
+        weighted.append(pose_error(result.refinement.T_weighted, T_true)[1])
+        rotation, translation = pose_error(result.T_base_camera, T_true)
+        refined.append(translation)
+        inside += rotation <= result.uncertainty["rotation_deg"] and translation <= result.uncertainty["translation_mm"]
+    rms_weighted, rms_refined = np.sqrt(np.mean(np.square(weighted))), np.sqrt(np.mean(np.square(refined)))
+    assert rms_refined < 0.75 * rms_weighted, (refined, weighted)
+    assert inside >= 7
+
+
+def test_a_rig_with_depth_that_declares_no_errors_gets_the_weighted_fit_and_the_noise_alone():
+    # the refined estimate under zero tolerances is the weighted fit; its posterior is the noise's
+    # least-squares covariance (a near-zero prior once swamped pinv's cut-off: bounds of 1e-7 mm)
+    rig, samples = focal_rig_samples(64, 0.0)
+    none = dict.fromkeys(calibration.tolerances.NUISANCE, 0.0)
+    result = calibrate(samples, intrinsics=INTR, tag_size_mm=rig.tag_size_mm, ex=EX, tolerances=none)
+    assert pose_error(result.T_base_camera, result.refinement.T_weighted)[1] < 0.01
+    assert 1.5 < result.uncertainty["translation_mm"] / result.floor["translation_mm"] < 2.5
