@@ -19,8 +19,9 @@ mean error <= 1.25 x its floor, demo < 60 s.
 ``--table faults`` prints instead the table of issue #9 (item 8): for each systematic error
 of the simulator alone (on the ideal rig) at 1x and 3x its default size, for all of them
 together at 1x, and for the realistic profile: the mean error of the naive, rotation-mean and
-refined estimates, and of the weighted fit that the refined one is unless the verdict names a
-mount or arm fault (mm; deg in brackets), how often the verdict named it by its code, and how
+refined estimates, and of the weighted fit (every parameter the diagnostic fit frees held at its
+nominal value; the refined estimate frees them under their tolerances where there are depth images)
+(mm; deg in brackets), how often the verdict named it by its code, and how
 often the truth lay inside the reported 95 % bounds (coverage; target 90-98 %). It also
 checks, on the ideal rig, the refined error against the noise floor (least-squares covariance; target <= 1.3x)
 and times detection at 1280x720 and 640x480 (VGA no slower than HD).
@@ -166,8 +167,9 @@ def calibrate_once(seed: int, workdir: str, profile: str, faults: dict) -> dict:
     result = calibrate(log.samples, intrinsics=intr, tag_size_mm=WORKSHOP_TAG.size_mm, ex=ex, facts=log.facts)
     T_true = sim.truth()["T_base_camera"]
     errors = {m: pose_error(result.estimates[m], T_true) for m in METHODS}
-    # the weighted fit, which "refined" replaces after a named mount or arm fault
-    errors["weighted"] = pose_error(result.estimates.get("weighted", result.estimates["refined"]), T_true)
+    # the weighted fit (every parameter of the diagnostic fit at its nominal value), beside "refined"
+    errors["weighted"] = pose_error(result.refinement.T_weighted, T_true)
+    errors["refinement"] = pose_error(result.refinement.T_base_camera, T_true)  # what its covariance is of
     bound = result.uncertainty
     inside = errors["refined"][0] <= bound["rotation_deg"] and errors["refined"][1] <= bound["translation_mm"]
     covariance = result.refinement.covariance
@@ -175,7 +177,7 @@ def calibrate_once(seed: int, workdir: str, profile: str, faults: dict) -> dict:
         "errors": errors,
         "codes": {v.code for v in result.verdict},
         "inside": inside,
-        # the weighted fit's predicted RMS (its covariance's traces), beside its errors over seeds
+        # the refinement's predicted RMS (its covariance's traces), beside its errors over seeds
         "predicted": (
             float(np.degrees(np.sqrt(np.trace(covariance[:3, :3])))),
             float(np.sqrt(np.trace(covariance[3:, 3:]))),
@@ -267,7 +269,7 @@ def coverage_table(profiles: list[str], seeds: list[int]) -> None:
     print(f"coverage of the 95 % bounds, 15 samples, seeds {seeds[0]}..{seeds[-1]} ({len(seeds)}); load {_load()}")
     print(
         f"   {'profile':<12}{'inside':>10}{'refined mm [deg]':>20}{'bound mm [deg]':>18}{'floor mm':>10}"
-        f"{'weighted RMS error / predicted mm [deg]':>42}  verdict codes"
+        f"{'refinement RMS error / predicted mm [deg]':>44}  verdict codes"
     )
     with tempfile.TemporaryDirectory() as workdir:
         for profile in profiles:
@@ -279,13 +281,13 @@ def coverage_table(profiles: list[str], seeds: list[int]) -> None:
                 for code in run["codes"]:
                     codes[code] = codes.get(code, 0) + 1
             inside = sum(run["inside"] for run in runs)
-            w = np.sqrt(np.mean(np.square([run["errors"]["weighted"] for run in runs]), axis=0))
+            w = np.sqrt(np.mean(np.square([run["errors"]["refinement"] for run in runs]), axis=0))
             p = np.sqrt(np.mean(np.square([run["predicted"] for run in runs]), axis=0))
             print(
                 f"   {profile:<12}{inside:>5}/{len(runs):<4}{e[:, 1].mean():>12.2f} [{e[:, 0].mean():.3f}]"
                 f"{b[:, 1].mean():>10.2f} [{b[:, 0].mean():.3f}]"
                 f"{np.mean([r['floor']['translation_mm'] for r in runs]):>10.2f}"
-                f"{w[1]:>20.2f} / {p[1]:.2f} [{w[0]:.3f} / {p[0]:.3f}]  "
+                f"{w[1]:>22.2f} / {p[1]:.2f} [{w[0]:.3f} / {p[0]:.3f}]  "
                 + ", ".join(f"{k} {v}/{len(runs)}" for k, v in sorted(codes.items())),
                 flush=True,
             )

@@ -28,8 +28,9 @@ CHI2_OUTLIER = 26.12
 SIGNIFICANT = 3.0
 #: ... and be at least this large (beyond what a careful lab has anyway).
 PRACTICAL = {
-    # a focal length off by f moves the camera along its view by up to f times the tag's distance
-    # (the kit's rigs: 480-600 mm), which the weighted fit keeps: 2 mm / 600 mm, issue #20's budget
+    # a focal length off by f moves the weighted fit's camera along its view by f times the tags'
+    # distance (at most 600 mm; 300-430 mm on average on the kit's rigs): 2 mm / 600 mm, issue #20's
+    # budget. With depth images the refined estimate frees the focal length, named or not (docs/methods.md)
     "focal": 0.0033,
     "ppx": 4.0,
     "ppy": 4.0,
