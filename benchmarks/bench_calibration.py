@@ -169,7 +169,7 @@ def calibrate_once(seed: int, workdir: str, profile: str, faults: dict) -> dict:
     errors = {m: pose_error(result.estimates[m], T_true) for m in METHODS}
     # the weighted fit (every parameter of the diagnostic fit at its nominal value), beside "refined"
     errors["weighted"] = pose_error(result.refinement.T_weighted, T_true)
-    errors["refinement"] = pose_error(result.refinement.T_base_camera, T_true)  # what its covariance is of
+    errors["refinement"] = pose_error(result.refinement.T_base_camera, T_true)  # what its covariance bounds
     bound = result.uncertainty
     inside = errors["refined"][0] <= bound["rotation_deg"] and errors["refined"][1] <= bound["translation_mm"]
     covariance = result.refinement.covariance
@@ -177,7 +177,7 @@ def calibrate_once(seed: int, workdir: str, profile: str, faults: dict) -> dict:
         "errors": errors,
         "codes": {v.code for v in result.verdict},
         "inside": inside,
-        # the refinement's predicted RMS (its covariance's traces), beside its errors over seeds
+        # the RMS the refinement's covariance predicts (its traces), beside its estimate's errors over seeds
         "predicted": (
             float(np.degrees(np.sqrt(np.trace(covariance[:3, :3])))),
             float(np.sqrt(np.trace(covariance[3:, 3:]))),

@@ -22,16 +22,17 @@ tolerance (:data:`LAB_TOLERANCES`): the focal length, the principal point, the t
 and tilt, the mount, the arm's zero offsets and link lengths, the lens's radial distortion (an
 extra ``k1`` on the undistorted corners), the depth's scale. Its estimates tell the verdict which
 of them the data show. With depth images (:data:`MIN_DEPTH_SAMPLES`) the **refined estimate** is
-that fit again at the fitted noise, under the rig's tolerances as priors, and its 95 % bound is the
-fit's posterior covariance of the pose: each parameter's uncertainty given the data (its tolerance
-where the data say little) is in it. The weighted fit (:attr:`Refinement.T_weighted`) holds them
-all at their nominal values instead, so a focal length off by a fraction moves its camera along
-the view by that fraction of the tag's distance (0.5 % at 360 mm: 1.8 mm), a fault the verdict
-need not name to be taken out. Without depth images the focal length and the distance are barely
-told apart: the refined estimate is the weighted fit, and its bound adds to the noise the bias the
-parameters it takes as known cause ("consider" covariance), each entering with its mean square
-given the data (its estimate squared plus its variance in the diagnostic fit), which averages to
-its tolerance squared over rigs within tolerance and grows to the value the data show beyond it.
+that fit again at the fitted noise, under the rig's tolerances as priors. The weighted fit
+(:attr:`Refinement.T_weighted`) holds them all at their nominal values instead, so a focal length
+off by a fraction moves its camera along the view by that fraction of the tag's distance (0.5 % at
+360 mm: 1.8 mm), a fault the verdict need not name to be taken out. Without depth images the focal
+length and the distance are barely told apart: the refined estimate is the weighted fit. The 95 %
+bound is the weighted fit's either way: to the noise it adds the bias the parameters it takes as
+known cause ("consider" covariance), each entering with its mean square given the data (its
+estimate squared plus its variance in the diagnostic fit), which averages to its tolerance squared
+over rigs within tolerance and grows to the value the data show beyond it. It holds the refined
+estimate on more rigs than the weighted fit (whose errors are larger); the diagnostic fit's own
+posterior is too narrow for it on the simulator's realistic rigs (docs/simulator.md).
 """
 
 from __future__ import annotations
@@ -82,10 +83,9 @@ class Refinement:
         The refined estimate (mm): with depth images, the diagnostic fit's pose under the rig's
         tolerances at the fitted noise; without them (or the diagnostic fit), the weighted fit's.
     covariance : numpy.ndarray, shape (6, 6)
-        Of its error ``(rotation vector rad, translation mm)``: with depth images that fit's
-        posterior (the noise, scaled by the residuals, and every parameter of :data:`NUISANCE`
-        under its tolerance); without, the weighted fit's plus the bias of the parameters it takes
-        as known (their mean square given the data).
+        Of the weighted fit's error ``(rotation vector rad, translation mm)``, which bounds the
+        refined estimate's: noise, scaled by the residuals, plus the bias of the parameters it
+        takes as known (their mean square given the data).
     floor : dict
         The least-squares covariance of the same data at the noise the residuals show (the
         noise alone, no tolerances), as RMS ``rotation_deg`` and ``translation_mm``.
@@ -251,10 +251,10 @@ def refine_with_uncertainty(
     4. The weighted fit of the pose alone: ``scipy.optimize.least_squares`` of the whitened
        residuals ``L_i (detected - predicted)``, ``L_i^T L_i = Sigma_i^-1`` (:func:`sample_covariance`).
        (:attr:`Refinement.T_weighted`); its least-squares covariance is :attr:`Refinement.floor`.
-    5. With depth images, the refined estimate: the diagnostic fit again at that noise, under the
-       rig's tolerances (``tolerances``) as priors; its posterior covariance of the pose gives the
-       95 % bounds. Without, the weighted fit, its least-squares covariance plus the bias of the
-       parameters it takes as known (consider covariance).
+    5. The 95 % bounds: the weighted fit's least-squares covariance plus the bias of the
+       parameters it takes as known (consider covariance). With depth images the refined estimate
+       is the diagnostic fit again at that noise, under the rig's tolerances (``tolerances``) as
+       priors; without, the weighted fit.
 
     Parameters
     ----------
@@ -328,26 +328,27 @@ def refine_with_uncertainty(
         frame_floor = _rms(np.linalg.inv(J_f.T @ J_f))
     T_refined = model.camera_pose(pose)
     prior = _PRIOR if tolerances is None else prior_for(tolerances)
-    if diagnose_fit and np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
-        # The refined estimate: the diagnostic fit under the rig's tolerances at the fitted noise, its
-        # posterior the bounds. Held at their nominal values (the weighted fit), the focal length and
-        # the others move the camera by their error times its distance, ~2 mm at 0.5 % focal; the
-        # depth images tell that from a camera farther away (docs/methods.md, "The focal length").
-        declared, posterior = _diagnose_with_covariance(model, at[0], noise, prior)
-        T_refined, covariance = model.camera_pose(declared.x[:6]), posterior[:6, :6]
-    elif diagnose_fit:
-        # Without depth images the focal length and the camera's distance are barely told apart, so
-        # freeing them costs a rig at its nominal values more than it gains: the weighted fit, its
-        # bounds widened by the bias the parameters it takes as known cause (consider covariance).
-        # Each enters with its mean square given the data (estimate^2 + variance), which averages to
-        # its tolerance^2 over rigs within tolerance and grows to the value the data show beyond it.
-        if tolerances is not None:  # the rig's own tolerances: the same fit under them as priors
+    if diagnose_fit:
+        # Consider covariance: the bias the parameters the weighted fit takes as known cause. Each enters
+        # with its mean square given the data (estimate^2 + variance), which averages to its
+        # tolerance^2 over rigs within tolerance and grows to the value the data show beyond it.
+        # (max(tolerance, |estimate|) counted every estimate's scatter as bias: 100 % coverage.)
+        declared = None
+        if tolerances is not None or np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
             declared = _diagnose(model, at[0], noise, prior)
+        if tolerances is not None:  # the rig's own tolerances: the same fit under them as priors
             estimate, spread = declared.x[6:], declared.spread
         J_n = _jacobian(lambda n: whitened(pose, np.r_[n, 0.0]), np.zeros(len(NUISANCE) - 1), _NUISANCE_STEPS[:-1])
         sensitivity = -covariance @ J.T @ J_n
         mean_square = estimate[:-1] ** 2 + spread[:-1] ** 2
         covariance = covariance + sensitivity @ np.diag(mean_square) @ sensitivity.T
+        if np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
+            # The refined estimate: that fit's pose. Held at their nominal values (the weighted fit), the
+            # focal length and the others move the camera by their error times its distance, ~2 mm at
+            # 0.5 % focal; the depth images tell that from a camera farther away (docs/methods.md). Its
+            # posterior is too narrow on the realistic rigs (RMS error 1.13 mm against 0.86 predicted,
+            # 33 of 40 inside): the bound stays the weighted fit's, which holds it on more rigs.
+            T_refined = model.camera_pose(declared.x[:6])
     return Refinement(
         T_base_camera=T_refined,
         T_weighted=model.camera_pose(pose),
