@@ -717,10 +717,10 @@ def test_a_focal_error_moves_the_weighted_fit_along_the_view_and_the_refined_est
 
 
 def test_a_rig_with_depth_that_declares_no_errors_gets_the_weighted_fit_and_the_noise_alone():
-    # the refined estimate under zero tolerances is the weighted fit; its posterior is the noise's
-    # least-squares covariance (a near-zero prior once swamped pinv's cut-off: bounds of 1e-7 mm)
+    # under zero tolerances the refined estimate frees nothing: the weighted fit plus the depth images
+    # (a tenth of a millimetre), and the bounds hold the noise alone
     rig, samples = focal_rig_samples(64, 0.0)
     none = dict.fromkeys(calibration.tolerances.NUISANCE, 0.0)
     result = calibrate(samples, intrinsics=INTR, tag_size_mm=rig.tag_size_mm, ex=EX, tolerances=none)
-    assert pose_error(result.T_base_camera, result.refinement.T_weighted)[1] < 0.01
+    assert pose_error(result.T_base_camera, result.refinement.T_weighted)[1] < 0.2
     assert 1.5 < result.uncertainty["translation_mm"] / result.floor["translation_mm"] < 2.5

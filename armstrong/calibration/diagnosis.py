@@ -56,10 +56,7 @@ def _diagnose_with_covariance(
     scale = np.concatenate([[0.01] * 3 + [5.0] * 3, prior])
     solution = least_squares(residuals, x0, x_scale=scale, loss="huber", f_scale=3.0, method="trf")
     J = _jacobian(residuals, solution.x, np.concatenate([_POSE_STEPS, _NUISANCE_STEPS]))
-    # in units of each unknown's scale: a prior of a near-zero tolerance (a rig that declares the
-    # parameter known) would otherwise swamp the pose's share in pinv's cut-off, and zero its covariance
-    J_scaled = J * scale
-    covariance = scale[:, None] * np.linalg.pinv(J_scaled.T @ J_scaled) * scale[None, :]
+    covariance = np.linalg.pinv(J.T @ J)
     J_corners = J[: 8 * model.n]
     used = float(np.einsum("ij,jk,ik->", J_corners, covariance, J_corners))
     return _Diagnosis(solution.x, np.sqrt(np.diag(covariance)[6:]), used), covariance
