@@ -17,17 +17,22 @@ Cramér-Rao bound, since the noise is estimated from the very residuals
 :attr:`Refinement.frame_floor` is the Cramér-Rao bound of the random errors alone (frame noise
 and the arm's pose error): what the weighted fit would reach if the poses had no bias.
 
-A second fit (``_diagnose``) frees what a careful lab only knows to a tolerance
-(:data:`LAB_TOLERANCES`): the focal length, the principal point, the tag's printed scale and
-tilt, the mount, the arm's zero offsets and link lengths, the lens's radial distortion (an
+A second fit (:mod:`armstrong.calibration.diagnosis`) frees what a careful lab only knows to a
+tolerance (:data:`LAB_TOLERANCES`): the focal length, the principal point, the tag's printed scale
+and tilt, the mount, the arm's zero offsets and link lengths, the lens's radial distortion (an
 extra ``k1`` on the undistorted corners), the depth's scale. Its estimates tell the verdict which
-of them the data show. The refined estimate takes them as known, so its 95 % bound adds to the
-noise the bias they cause ("consider" covariance), each parameter entering with its mean square
-given the data: its estimate squared plus its variance in the diagnostic fit. Where the data say
-little, that is its tolerance; where they pin it down, it is the value they show (a fault beyond
-tolerance enters at its size). Over rigs within tolerance it averages to the tolerance squared,
-so the bound holds on about 95 % of them; bounding each parameter by the larger of its tolerance
-and its estimate instead counts each estimate's own scatter as bias, and holds on all of them.
+of them the data show. With depth images (:data:`MIN_DEPTH_SAMPLES`) the **refined estimate** is
+that fit again at the fitted noise, under the rig's tolerances as priors. The weighted fit
+(:attr:`Refinement.T_weighted`) holds them all at their nominal values instead, so a focal length
+off by a fraction moves its camera along the view by that fraction of the tag's distance (0.5 % at
+360 mm: 1.8 mm), a fault the verdict need not name to be taken out. Without depth images the focal
+length and the distance are barely told apart: the refined estimate is the weighted fit. The 95 %
+bound is the weighted fit's either way: to the noise it adds the bias the parameters it takes as
+known cause ("consider" covariance), each entering with its mean square given the data (its
+estimate squared plus its variance in the diagnostic fit), which averages to its tolerance squared
+over rigs within tolerance and grows to the value the data show beyond it. It holds the refined
+estimate on more rigs than the weighted fit (whose errors are larger); the diagnostic fit's own
+posterior is too narrow for it on the simulator's realistic rigs (docs/simulator.md).
 """
 
 from __future__ import annotations
@@ -38,32 +43,34 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from armstrong.calibration.noise import (
-    MIN_SIGMA_PX,
-    CornerNoise,
-    corner_covariances,
-    fit_pose_noise,
-    frame_noise,
-    joint_bounds,
+from armstrong.calibration.corner_model import (
+    _NUISANCE_STEPS,
+    _POSE_STEPS,
+    ARM_SIGMA_MM,
+    _ex,
+    _jacobian,
+    _Model,
+    _Noise,
+    _weights,
+    _whiteners,
+    sample_covariance,
 )
+from armstrong.calibration.diagnosis import _diagnose, _diagnose_with_covariance
+from armstrong.calibration.noise import MIN_SIGMA_PX, CornerNoise, fit_pose_noise, frame_noise, joint_bounds
 from armstrong.calibration.samples import Sample, sample_T_base_ee, tag_corners_mm
 from armstrong.calibration.tolerances import _PRIOR, NUISANCE, prior_for
 from armstrong.camera import Intrinsics, project_points
 from armstrong.errors import ArmstrongError
-from armstrong.exercises import Exercises, load
-from armstrong.robots.magician import absolute_error
-from armstrong.transforms import as_transform, invert, make_transform, rot_x, rot_z, rotation_from_axis_angle
+from armstrong.exercises import Exercises
+from armstrong.transforms import as_transform, invert
 
-#: The Magician's stop error per axis (its 0.2 mm repeatability, ISO 9283), mm: the weights' first
-#: guess, and the arm's term when the corner noise is given; otherwise it is fitted to the residuals.
-ARM_SIGMA_MM = 0.055
-#: The depth image's median over a tag's inner square: noise 1.7 mm at 50 cm per pixel, fewer
-#: independent pixels than read (the noise is correlated over about 2 px), mm.
-DEPTH_SIGMA_MM = 1.0
 #: The per-sample chi2 of the outlier test take the corner noise as at least this (px), so
 #: that sub-pixel effects no model holds (the lens's residual, blur) are not called outliers;
 #: a sample 5 mm off is about 6 px off.
 CHI2_SIGMA_FLOOR_PX = 0.2
+#: With the depth image's distance on at least this many samples the refined estimate is the
+#: diagnostic fit under the rig's tolerances (it tells the focal length from the distance).
+MIN_DEPTH_SAMPLES = 3
 
 
 @dataclass
@@ -73,10 +80,12 @@ class Refinement:
     Attributes
     ----------
     T_base_camera : numpy.ndarray, shape (4, 4)
-        The weighted least-squares estimate (mm).
+        The refined estimate (mm): with depth images, the diagnostic fit's pose under the rig's
+        tolerances at the fitted noise; without them (or the diagnostic fit), the weighted fit's.
     covariance : numpy.ndarray, shape (6, 6)
-        Of its error ``(rotation vector rad, translation mm)``: noise, scaled by the residuals,
-        plus the bias of the parameters it takes as known (their mean square given the data).
+        Of the weighted fit's error ``(rotation vector rad, translation mm)``, which bounds the
+        refined estimate's: noise, scaled by the residuals, plus the bias of the parameters it
+        takes as known (their mean square given the data).
     floor : dict
         The least-squares covariance of the same data at the noise the residuals show (the
         noise alone, no tolerances), as RMS ``rotation_deg`` and ``translation_mm``.
@@ -99,6 +108,9 @@ class Refinement:
         The arm's pose error per axis the residuals show (mm, 1 sigma; fitted, not the datasheet's).
     sample_variance_px2 : numpy.ndarray, shape (N, 2), optional
         Per sample, its mean corners' variance along and across the diagonal (px^2) in the weights.
+    T_weighted : numpy.ndarray, shape (4, 4), optional
+        The weighted fit of the pose alone, every parameter of :data:`NUISANCE` at its nominal value
+        (mm): what :attr:`floor` is the covariance of.
     """
 
     T_base_camera: np.ndarray
@@ -112,10 +124,7 @@ class Refinement:
     frame_floor: dict[str, float] | None = None
     arm_sigma_mm: float = ARM_SIGMA_MM
     sample_variance_px2: np.ndarray | None = None
-
-
-def _ex(ex: Exercises | None) -> Exercises:
-    return ex if ex is not None else load()
+    T_weighted: np.ndarray | None = None
 
 
 def _corner_model(samples: Sequence[Sample], tag_size_mm: float, ex: Exercises | None) -> tuple[np.ndarray, np.ndarray]:
@@ -152,137 +161,6 @@ def reprojection_errors(
     return np.sqrt(np.mean(np.sum((predicted - observed) ** 2, axis=1).reshape(-1, 4), axis=1))
 
 
-class _Model:
-    """Predicted corner pixels as a function of the camera pose and (optionally) the nuisance parameters."""
-
-    def __init__(
-        self,
-        samples: Sequence[Sample],
-        T0: np.ndarray,
-        intrinsics: Intrinsics,
-        tag_size_mm: float,
-        ex: Exercises | None,
-    ) -> None:
-        ex = _ex(ex)
-        self.T0, self.intr = T0, intrinsics
-        self.T_base_ee = [sample_T_base_ee(s, ex) for s in samples]
-        self.joints = [np.asarray(s.pose.joints, dtype=float) for s in samples]
-        self.T_ee_tag = as_transform(ex.get_gripper_to_tag(), "get_gripper_to_tag()")
-        self.corners = tag_corners_mm(tag_size_mm)
-        self.observed = np.concatenate([s.corners_px for s in samples])
-        self.depth = np.array([s.tag_depth_mm for s in samples], dtype=float)
-        self.n = len(samples)
-
-    def corner_residuals(self, pose: np.ndarray, nuisance: np.ndarray | None = None) -> np.ndarray:
-        """Predicted minus detected corners, (N, 8) px."""
-        return (self.pixels(pose, nuisance) - self.observed).reshape(self.n, 8)
-
-    def tag_z(self, pose: np.ndarray, nuisance: np.ndarray | None = None) -> np.ndarray:
-        """Each tag centre's z in the camera frame (mm): what the depth image measures."""
-        T_camera_base = invert(self.camera_pose(pose))
-        centres = self.p_base(nuisance).reshape(self.n, 4, 3).mean(axis=1)
-        return centres @ T_camera_base[2, :3] + T_camera_base[2, 3]
-
-    def camera_pose(self, pose: np.ndarray) -> np.ndarray:
-        return make_transform(self.T0[:3, :3] @ rotation_from_axis_angle(pose[:3]), self.T0[:3, 3] + pose[3:])
-
-    def p_base(self, nuisance: np.ndarray | None = None) -> np.ndarray:
-        """Every corner in the base frame (N*4, 3)."""
-        if nuisance is None:
-            corners_ee = self.T_ee_tag[:3, :3] @ self.corners.T + self.T_ee_tag[:3, 3:4]
-            return np.concatenate([(T[:3, :3] @ corners_ee + T[:3, 3:4]).T for T in self.T_base_ee])
-        _, _, _, scale, mx, my, mz, tilt, j2, j3, r_off, links = nuisance[:12]  # k1 acts in pixels()
-        R_tag = self.T_ee_tag[:3, :3] @ rot_x(tilt, deg=True)
-        corners_ee = R_tag @ (self.corners.T * (1.0 + scale)) + (self.T_ee_tag[:3, 3] + [mx, my, mz])[:, None]
-        out = []
-        for T, joints in zip(self.T_base_ee, self.joints, strict=True):
-            delta = absolute_error(joints, (j2, j3), r_off, links)
-            R = T[:3, :3] @ rot_z(delta[3], deg=True)
-            out.append((R @ corners_ee + (T[:3, 3] + delta[:3])[:, None]).T)
-        return np.concatenate(out)
-
-    def pixels(self, pose: np.ndarray, nuisance: np.ndarray | None = None) -> np.ndarray:
-        T_camera_base = invert(self.camera_pose(pose))
-        p_camera = self.p_base(nuisance) @ T_camera_base[:3, :3].T + T_camera_base[:3, 3]
-        intr = self.intr
-        if nuisance is None:
-            return project_points(intr, p_camera)
-        f, dx, dy, k1 = 1.0 + nuisance[0], nuisance[1], nuisance[2], nuisance[12]
-        # the detector undistorts with the reported lens: what is left is radial, k1 to first order
-        xy = p_camera[:, :2] / p_camera[:, 2:3]
-        xy = xy * (1.0 + k1 * np.sum(xy**2, axis=1, keepdims=True))
-        return np.column_stack([intr.fx * f * xy[:, 0] + intr.ppx + dx, intr.fy * f * xy[:, 1] + intr.ppy + dy])
-
-    def shift_jacobians(self, pose: np.ndarray) -> np.ndarray:
-        """Per sample, d(its 8 corner pixels)/d(a shift of the whole tag in the base frame), (N, 8, 3)."""
-        base = self.pixels(pose).reshape(self.n, 8)
-        T_camera_base = invert(self.camera_pose(pose))
-        out = np.empty((self.n, 8, 3))
-        p = self.p_base()
-        for axis in range(3):
-            shifted = p.copy()
-            shifted[:, axis] += 1e-3
-            uv = project_points(self.intr, shifted @ T_camera_base[:3, :3].T + T_camera_base[:3, 3])
-            out[:, :, axis] = (uv.reshape(self.n, 8) - base) / 1e-3
-        return out
-
-
-def sample_covariance(
-    shift_jacobians: np.ndarray,
-    corner_sigma_px: float | ArrayLike,
-    arm_sigma_mm: float = ARM_SIGMA_MM,
-    corners_px: ArrayLike | None = None,
-) -> np.ndarray:
-    """Each sample's covariance of its 8 corner coordinates: corner noise plus the arm's pose error.
-
-    ``Sigma_i = C_i + s_arm^2 P_i P_i^T``, where ``P_i`` (8x3) maps a shift of the tag to its
-    corners' pixels: the arm's error moves all four corners together, the corner noise each alone.
-    ``C_i`` is ``s_c^2 I`` for one ``corner_sigma_px``; with ``(along, across)`` sigmas (one pair,
-    or one per sample, shape (N, 2)) and ``corners_px`` (N, 4, 2) each corner's 2x2 block is
-    ``along^2 d d^T + across^2 (I - d d^T)``, ``d`` its diagonal (:mod:`armstrong.calibration.noise`).
-
-    Examples
-    --------
-    >>> cov = sample_covariance(np.zeros((2, 8, 3)), 0.3)
-    >>> cov.shape, float(cov[0, 0, 0])
-    ((2, 8, 8), 0.09)
-    >>> square = [[[0, 0], [2, 0], [2, 2], [0, 2]]]
-    >>> sample_covariance(np.zeros((1, 8, 3)), (0.2, 0.1), corners_px=square)[0, :2, :2].round(3)
-    array([[0.025, 0.015],
-           [0.015, 0.025]])
-    """
-    P = np.asarray(shift_jacobians, dtype=float)
-    arm = arm_sigma_mm**2 * P @ np.transpose(P, (0, 2, 1))
-    sigma = np.asarray(corner_sigma_px, dtype=float)
-    if sigma.ndim == 0:
-        return sigma**2 * np.eye(8) + arm
-    return corner_covariances(np.asarray(corners_px, dtype=float).reshape(len(P), 4, 2), np.square(sigma)) + arm
-
-
-@dataclass(frozen=True)
-class _Noise:
-    """What the weights hold: per sample, its corners' variance along and across (N, 2, px^2); the arm's sigma (mm)."""
-
-    variance: np.ndarray
-    arm_mm: float
-
-    @classmethod
-    def isotropic(cls, n: int, sigma_px: float) -> _Noise:
-        return cls(np.full((n, 2), float(sigma_px) ** 2), ARM_SIGMA_MM)
-
-    def covariance(self, model: _Model, pose: np.ndarray) -> np.ndarray:
-        return sample_covariance(model.shift_jacobians(pose), np.sqrt(self.variance), self.arm_mm, model.observed)
-
-
-def _noise(model: _Model, noise: float | _Noise) -> _Noise:
-    return noise if isinstance(noise, _Noise) else _Noise.isotropic(model.n, noise)
-
-
-def _weights(model: _Model, pose: np.ndarray, noise: float | _Noise) -> np.ndarray:
-    """Per sample, ``L_i`` with ``L_i^T L_i = Sigma_i^-1`` (N, 8, 8); a float is an isotropic corner sigma (px)."""
-    return _whiteners(_noise(model, noise).covariance(model, pose))
-
-
 def _fit_noise(
     model: _Model,
     pose: np.ndarray,
@@ -314,24 +192,6 @@ def _fit_noise(
         frames=float(len(counts) / np.sum(1.0 / counts)),
     )
     return _Noise(variance, float(arm_mm)), split
-
-
-def _whiteners(covariance: np.ndarray) -> np.ndarray:
-    return np.linalg.inv(np.linalg.cholesky(covariance))
-
-
-def _jacobian(function, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    columns = []
-    for i, h in enumerate(steps):
-        up, down = x.copy(), x.copy()
-        up[i] += h
-        down[i] -= h
-        columns.append((function(up) - function(down)) / (2 * h))
-    return np.column_stack(columns)
-
-
-_POSE_STEPS = np.array([1e-5] * 3 + [1e-3] * 3)
-_NUISANCE_STEPS = np.array([1e-5, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-4, 1e-4, 1e-4, 1e-6, 1e-5, 1e-5])
 
 
 def refine(
@@ -390,8 +250,11 @@ def refine_with_uncertainty(
        (its unknowns discounted), the frame noise over each pose's frames added where known.
     4. The weighted fit of the pose alone: ``scipy.optimize.least_squares`` of the whitened
        residuals ``L_i (detected - predicted)``, ``L_i^T L_i = Sigma_i^-1`` (:func:`sample_covariance`).
-    5. Its least-squares covariance at that noise (:attr:`Refinement.floor`) plus the bias of the
-       parameters it takes as known (consider covariance): the 95 % bounds.
+       (:attr:`Refinement.T_weighted`); its least-squares covariance is :attr:`Refinement.floor`.
+    5. The 95 % bounds: the weighted fit's least-squares covariance plus the bias of the
+       parameters it takes as known (consider covariance). With depth images the refined estimate
+       is the diagnostic fit again at that noise, under the rig's tolerances (``tolerances``) as
+       priors; without, the weighted fit.
 
     Parameters
     ----------
@@ -407,9 +270,9 @@ def refine_with_uncertainty(
         ``k_i``; the per-pose bias is fitted on top and never divided (:attr:`Refinement.noise`,
         :attr:`Refinement.frame_floor`).
     tolerances : dict of str to float, optional
-        The rig's own 1-sigma tolerances on :data:`NUISANCE` for the bounds (default
-        :data:`LAB_TOLERANCES`; 0: known exactly, e.g. the simulator's ``ideal`` rig). The
-        diagnostic fit and the verdict keep the lab's.
+        The rig's own 1-sigma tolerances on :data:`NUISANCE` for the refined estimate and its
+        bounds (default :data:`LAB_TOLERANCES`; 0: known exactly, e.g. the simulator's ``ideal``
+        rig, whose refined estimate is then the weighted fit's). The verdict keeps the lab's.
 
     Returns
     -------
@@ -463,20 +326,32 @@ def refine_with_uncertainty(
         frame_only = _Noise(np.broadcast_to(frame_var, (model.n, 2)), noise.arm_mm)
         J_f = np.einsum("nij,njk->nik", _weights(model, pose, frame_only), _raw_jacobian(model, pose)).reshape(-1, 6)
         frame_floor = _rms(np.linalg.inv(J_f.T @ J_f))
+    T_refined = model.camera_pose(pose)
+    prior = _PRIOR if tolerances is None else prior_for(tolerances)
     if diagnose_fit:
-        # Consider covariance: the bias the parameters the pose fit takes as known cause. Each enters
+        # Consider covariance: the bias the parameters the weighted fit takes as known cause. Each enters
         # with its mean square given the data (estimate^2 + variance), which averages to its
         # tolerance^2 over rigs within tolerance and grows to the value the data show beyond it.
         # (max(tolerance, |estimate|) counted every estimate's scatter as bias: 100 % coverage.)
+        declared = None
+        if tolerances is not None or np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
+            declared = _diagnose(model, at[0], noise, prior)
         if tolerances is not None:  # the rig's own tolerances: the same fit under them as priors
-            declared = _diagnose(model, at[0], noise, prior_for(tolerances))
             estimate, spread = declared.x[6:], declared.spread
         J_n = _jacobian(lambda n: whitened(pose, np.r_[n, 0.0]), np.zeros(len(NUISANCE) - 1), _NUISANCE_STEPS[:-1])
         sensitivity = -covariance @ J.T @ J_n
         mean_square = estimate[:-1] ** 2 + spread[:-1] ** 2
         covariance = covariance + sensitivity @ np.diag(mean_square) @ sensitivity.T
+        if np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
+            # The refined estimate: that fit's pose. Held at their nominal values (the weighted fit), the
+            # focal length and the others move the camera by their error times its distance, ~2 mm at
+            # 0.5 % focal; the depth images tell that from a camera farther away (docs/methods.md). Its
+            # posterior is too narrow on the realistic rigs (RMS error 1.13 mm against 0.86 predicted,
+            # 33 of 40 inside): the bound stays the weighted fit's, which holds it on more rigs.
+            T_refined = model.camera_pose(declared.x[:6])
     return Refinement(
-        T_base_camera=model.camera_pose(pose),
+        T_base_camera=T_refined,
+        T_weighted=model.camera_pose(pose),
         covariance=covariance,
         floor=floor,
         uncertainty=joint_bounds(covariance),
@@ -528,46 +403,6 @@ def _corner_sigma(model: _Model, pose: np.ndarray, nuisance: np.ndarray | None) 
     return float(np.interp(1.0, np.array(scores)[::-1], candidates[::-1]))
 
 
-@dataclass
-class _Diagnosis:
-    x: np.ndarray  # pose (6) then NUISANCE
-    spread: np.ndarray  # standard deviation of each nuisance parameter
-    used: float  # the corners' degrees of freedom the fit took (the trace of its hat matrix on them)
-
-
-def _diagnose(model: _Model, pose: np.ndarray, sigma: float | _Noise, prior: np.ndarray = _PRIOR) -> _Diagnosis:
-    """The diagnostic fit: camera pose and :data:`NUISANCE`, each under its tolerance (``prior``) as a prior.
-
-    Besides the corners it uses the depth image's distance to each tag (``tag_depth_mm``, 1
-    sigma :data:`DEPTH_SIGMA_MM`), which depends on neither the focal length nor the tag's
-    size: that is what tells a focal error from a camera farther away.
-    """
-    return _diagnose_with_covariance(model, pose, sigma, prior)[0]
-
-
-def _diagnose_with_covariance(
-    model: _Model, pose: np.ndarray, sigma: float | _Noise, prior: np.ndarray
-) -> tuple[_Diagnosis, np.ndarray]:
-    from scipy.optimize import least_squares
-
-    W = _weights(model, pose, sigma)
-    has_depth = np.isfinite(model.depth)
-
-    def residuals(x: np.ndarray) -> np.ndarray:
-        corners = np.einsum("nij,nj->ni", W, model.corner_residuals(x[:6], x[6:])).ravel()
-        depth = (model.tag_z(x[:6], x[6:])[has_depth] * (1.0 + x[-1]) - model.depth[has_depth]) / DEPTH_SIGMA_MM
-        return np.concatenate([corners, depth, x[6:] / prior])
-
-    x0 = np.concatenate([pose, np.zeros(len(NUISANCE))])
-    scale = np.concatenate([[0.01] * 3 + [5.0] * 3, prior])
-    solution = least_squares(residuals, x0, x_scale=scale, loss="huber", f_scale=3.0, method="trf")
-    J = _jacobian(residuals, solution.x, np.concatenate([_POSE_STEPS, _NUISANCE_STEPS]))
-    covariance = np.linalg.pinv(J.T @ J)
-    J_corners = J[: 8 * model.n]
-    used = float(np.einsum("ij,jk,ik->", J_corners, covariance, J_corners))
-    return _Diagnosis(solution.x, np.sqrt(np.diag(covariance)[6:]), used), covariance
-
-
 def refit_freeing(
     samples: Sequence[Sample],
     refinement: Refinement,
@@ -580,11 +415,10 @@ def refit_freeing(
 ) -> tuple[np.ndarray, dict[str, float]]:
     """The diagnostic fit again, with ``names`` (of :data:`NUISANCE`) no longer held to their tolerance.
 
-    For a fault the verdict names: the weighted fit takes the mount and the arm's poses as
-    known, so their error goes into its pose; the diagnostic fit estimates them, but its
-    tolerance prior pulls a fault far beyond tolerance back towards zero (and its bounds with
-    it). Each of ``names`` gets a prior of three times the size ``refinement`` saw (at least
-    its tolerance), so the data decide its value.
+    For a fault the verdict names: the refined estimate holds each parameter to its tolerance
+    prior, which pulls a fault far beyond tolerance back towards zero (and its bounds with it).
+    Each of ``names`` gets a prior of three times the size ``refinement`` saw (at least its
+    tolerance), so the data decide its value.
 
     Parameters
     ----------
