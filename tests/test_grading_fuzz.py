@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from armstrong.exercises import reference_for_rig
@@ -219,6 +219,8 @@ def test_any_file_bytes_decode_or_say_why(data):
     bom=st.booleans(),
     newline=st.sampled_from(["\n", "\r\n", "\r"]),
 )
+# shift_jis writes the yen sign as 0x5c: read as UTF-8 the file is x = '\' (a syntax error, not an encoding one)
+@example(value="\u00a5", codec="shift_jis", cookie=False, bom=False, newline="\n")
 def test_a_file_means_what_the_interpreter_says(value, codec, cookie, bom, newline):
     text = (f"# -*- coding: {codec} -*-\n" if cookie else "") + f"x = {value!r}\ny = 1\n"
     try:
@@ -231,8 +233,10 @@ def test_a_file_means_what_the_interpreter_says(value, codec, cookie, bom, newli
     except SyntaxError:
         expected = None
     decoded, problem = decode_source(data)
-    if expected is None:
-        assert problem, data
+    if expected is None:  # refused as text, or text that does not compile either (graded as such)
+        if not problem:
+            with pytest.raises(SyntaxError):
+                compile(decoded, "utils.py", "exec")
         return
     got = {}
     exec(compile(decoded, "utils.py", "exec"), got)

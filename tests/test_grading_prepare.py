@@ -176,3 +176,14 @@ def test_an_input_is_shown_as_numpy_writes_it(array):
         np.round(array, 4) + 0.0, separator=", ", max_line_width=10_000, formatter={"float": "{:g}".format}
     )
     assert show(array) == " ".join(text.split())
+
+
+def test_a_point_expected_as_a_row_gets_the_long_way_s_verdict_from_the_shortcut_too():
+    # Hypothesis found it in the merged full run: the shortcut passed what the long way fails
+    from armstrong.grading.diagnose import Expected, judge_value
+    from armstrong.grading.harness import encode_output
+
+    expected = Expected("point", np.zeros((1, 3)))
+    sent = encode_output(np.zeros((1, 3)))
+    long_way = {**sent, "data": tuple(sent["data"])}
+    assert judge_value(expected, sent).passed == judge_value(expected, long_way).passed

@@ -223,7 +223,10 @@ def judge_value(expected: Expected, value: dict[str, Any], *, hidden: bool = Fal
     if kind == "too_big":
         return Verdict(False, "too_big", f"shape {tuple(value.get('shape', ()))}")
     E = np.asarray(expected.value, dtype=float)
+    # the shortcut only where the long way would take the reference's numbers as they are (a point
+    # expected as (1, 3) is reshaped to (3,) there, and then fails: so here too)
     exact = kind == "array" and expected.kind != "dict" and value.get("shape") == [*E.shape]
+    exact = exact and _as_answer(expected, E).shape == E.shape
     if exact and value.get("data") == E.ravel().tolist():
         return Verdict(True)  # the reference's very numbers (most right answers): no tolerance to weigh
     try:
