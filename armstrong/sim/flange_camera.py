@@ -84,16 +84,11 @@ def _rays(intr: Intrinsics) -> np.ndarray:
     The lens is undone by the kit's inverse of librealsense's projection
     (:func:`armstrong.camera.undistort_pixels`, every model); NaN where a pixel sees no ray.
     """
-    import cv2
-
     s = _SUPERSAMPLE
     u = (np.arange(intr.width * s) + 0.5) / s - 0.5
     v = (np.arange(intr.height * s) + 0.5) / s - 0.5
     uv = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2)
-    if intr.distorted:
-        xy = (undistort_pixels(intr, uv) - [intr.ppx, intr.ppy]) / [intr.fx, intr.fy]
-    else:  # a pinhole stream: OpenCV's division, the bits every ideal-rig figure was measured on
-        xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), intr.K, None)
+    xy = (undistort_pixels(intr, uv) - [intr.ppx, intr.ppy]) / [intr.fx, intr.fy]
     return xy.reshape(intr.height * s, intr.width * s, 2).astype(np.float32)
 
 
