@@ -1,15 +1,15 @@
 """The corner model the refinement and the diagnostic fit share: predicted pixels, their noise, the weights.
 
 Each sample puts the tag's four corners in the base frame through the arm's pose and the mount
-(``get_gripper_to_tag``); a camera pose projects them with the colour intrinsics. :class:`_Model`
+(``get_gripper_to_tag``); a camera pose projects them with the colour intrinsics. :class:`CornerModel`
 predicts them, optionally with :data:`~armstrong.calibration.tolerances.NUISANCE` off their
 nominal values (the diagnostic fit, :mod:`armstrong.calibration.diagnosis`); :func:`sample_covariance`
-is each sample's noise (corner noise plus the arm's pose error) and :func:`_weights` whitens by it.
+is each sample's noise (corner noise plus the arm's pose error) and :func:`weights` whitens by it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,11 +27,12 @@ from armstrong.transforms import as_transform, invert, make_transform, rot_x, ro
 ARM_SIGMA_MM = 0.055
 
 
-def _ex(ex: Exercises | None) -> Exercises:
+def exercises_or_default(ex: Exercises | None) -> Exercises:
+    """``ex``, or the exercises the kit uses now (:func:`armstrong.exercises.load`)."""
     return ex if ex is not None else load()
 
 
-class _Model:
+class CornerModel:
     """Predicted corner pixels as a function of the camera pose and (optionally) the nuisance parameters."""
 
     def __init__(
@@ -42,7 +43,7 @@ class _Model:
         tag_size_mm: float,
         ex: Exercises | None,
     ) -> None:
-        ex = _ex(ex)
+        ex = exercises_or_default(ex)
         self.T0, self.intr = T0, intrinsics
         self.T_base_ee = [sample_T_base_ee(s, ex) for s in samples]
         self.joints = [np.asarray(s.pose.joints, dtype=float) for s in samples]
@@ -139,34 +140,48 @@ def sample_covariance(
 
 
 @dataclass(frozen=True)
-class _Noise:
+class SampleNoise:
     """What the weights hold: per sample, its corners' variance along and across (N, 2, px^2); the arm's sigma (mm)."""
 
     variance: np.ndarray
     arm_mm: float
 
     @classmethod
-    def isotropic(cls, n: int, sigma_px: float) -> _Noise:
+    def isotropic(cls, n: int, sigma_px: float) -> SampleNoise:
         return cls(np.full((n, 2), float(sigma_px) ** 2), ARM_SIGMA_MM)
 
-    def covariance(self, model: _Model, pose: np.ndarray) -> np.ndarray:
+    def covariance(self, model: CornerModel, pose: np.ndarray) -> np.ndarray:
         return sample_covariance(model.shift_jacobians(pose), np.sqrt(self.variance), self.arm_mm, model.observed)
 
 
-def _noise(model: _Model, noise: float | _Noise) -> _Noise:
-    return noise if isinstance(noise, _Noise) else _Noise.isotropic(model.n, noise)
+def _noise(model: CornerModel, noise: float | SampleNoise) -> SampleNoise:
+    return noise if isinstance(noise, SampleNoise) else SampleNoise.isotropic(model.n, noise)
 
 
-def _weights(model: _Model, pose: np.ndarray, noise: float | _Noise) -> np.ndarray:
+def weights(model: CornerModel, pose: np.ndarray, noise: float | SampleNoise) -> np.ndarray:
     """Per sample, ``L_i`` with ``L_i^T L_i = Sigma_i^-1`` (N, 8, 8); a float is an isotropic corner sigma (px)."""
-    return _whiteners(_noise(model, noise).covariance(model, pose))
+    return whiteners(_noise(model, noise).covariance(model, pose))
 
 
-def _whiteners(covariance: np.ndarray) -> np.ndarray:
+def whiteners(covariance: np.ndarray) -> np.ndarray:
+    """Per sample, ``L_i`` with ``L_i^T L_i`` the inverse of its covariance (N, 8, 8): ``inv(cholesky(C_i))``.
+
+    Examples
+    --------
+    >>> whiteners(np.full((1, 8, 8), 0.0) + 4.0 * np.eye(8))[0, 0, 0]
+    np.float64(0.5)
+    """
     return np.linalg.inv(np.linalg.cholesky(covariance))
 
 
-def _jacobian(function, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+def numerical_jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """``d function / d x`` at ``x`` by central differences, one column per step of ``steps``.
+
+    Examples
+    --------
+    >>> numerical_jacobian(lambda v: np.array([v[0] * v[1]]), np.array([2.0, 3.0]), np.array([1e-6, 1e-6])).round(6)
+    array([[3., 2.]])
+    """
     columns = []
     for i, h in enumerate(steps):
         up, down = x.copy(), x.copy()
@@ -176,5 +191,7 @@ def _jacobian(function, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
     return np.column_stack(columns)
 
 
-_POSE_STEPS = np.array([1e-5] * 3 + [1e-3] * 3)
-_NUISANCE_STEPS = np.array([1e-5, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-4, 1e-4, 1e-4, 1e-6, 1e-5, 1e-5])
+#: The steps of :func:`numerical_jacobian` for the pose (rotation vector rad, translation mm) ...
+POSE_STEPS = np.array([1e-5] * 3 + [1e-3] * 3)
+#: ... and for each of :data:`~armstrong.calibration.tolerances.NUISANCE`, in its units.
+NUISANCE_STEPS = np.array([1e-5, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-3, 1e-3, 1e-4, 1e-4, 1e-4, 1e-6, 1e-5, 1e-5])

@@ -14,7 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from armstrong.calibration.corner_model import _NUISANCE_STEPS, _POSE_STEPS, _jacobian, _Model, _Noise, _weights
+from armstrong.calibration.corner_model import (
+    NUISANCE_STEPS,
+    POSE_STEPS,
+    CornerModel,
+    SampleNoise,
+    numerical_jacobian,
+    weights,
+)
 from armstrong.calibration.tolerances import _PRIOR, NUISANCE
 
 #: The depth image's median over a tag's inner square: noise 1.7 mm at 50 cm per pixel, fewer
@@ -23,28 +30,30 @@ DEPTH_SIGMA_MM = 1.0
 
 
 @dataclass
-class _Diagnosis:
+class Diagnosis:
+    """The diagnostic fit's solution (the fields' comments say what each holds)."""
+
     x: np.ndarray  # pose (6) then NUISANCE
     spread: np.ndarray  # standard deviation of each nuisance parameter
     used: float  # the corners' degrees of freedom the fit took (the trace of its hat matrix on them)
 
 
-def _diagnose(model: _Model, pose: np.ndarray, sigma: float | _Noise, prior: np.ndarray = _PRIOR) -> _Diagnosis:
+def diagnose(model: CornerModel, pose: np.ndarray, sigma: float | SampleNoise, prior: np.ndarray = _PRIOR) -> Diagnosis:
     """The diagnostic fit: camera pose and :data:`NUISANCE`, each under its tolerance (``prior``) as a prior.
 
     Besides the corners it uses the depth image's distance to each tag (``tag_depth_mm``, 1
     sigma :data:`DEPTH_SIGMA_MM`), which depends on neither the focal length nor the tag's
     size: that is what tells a focal error from a camera farther away.
     """
-    return _diagnose_with_covariance(model, pose, sigma, prior)[0]
+    return diagnose_with_covariance(model, pose, sigma, prior)[0]
 
 
-def _diagnose_with_covariance(
-    model: _Model, pose: np.ndarray, sigma: float | _Noise, prior: np.ndarray
-) -> tuple[_Diagnosis, np.ndarray]:
+def diagnose_with_covariance(
+    model: CornerModel, pose: np.ndarray, sigma: float | SampleNoise, prior: np.ndarray
+) -> tuple[Diagnosis, np.ndarray]:
     from scipy.optimize import least_squares
 
-    W = _weights(model, pose, sigma)
+    W = weights(model, pose, sigma)
     has_depth = np.isfinite(model.depth)
 
     def residuals(x: np.ndarray) -> np.ndarray:
@@ -55,8 +64,8 @@ def _diagnose_with_covariance(
     x0 = np.concatenate([pose, np.zeros(len(NUISANCE))])
     scale = np.concatenate([[0.01] * 3 + [5.0] * 3, prior])
     solution = least_squares(residuals, x0, x_scale=scale, loss="huber", f_scale=3.0, method="trf")
-    J = _jacobian(residuals, solution.x, np.concatenate([_POSE_STEPS, _NUISANCE_STEPS]))
+    J = numerical_jacobian(residuals, solution.x, np.concatenate([POSE_STEPS, NUISANCE_STEPS]))
     covariance = np.linalg.pinv(J.T @ J)
     J_corners = J[: 8 * model.n]
     used = float(np.einsum("ij,jk,ik->", J_corners, covariance, J_corners))
-    return _Diagnosis(solution.x, np.sqrt(np.diag(covariance)[6:]), used), covariance
+    return Diagnosis(solution.x, np.sqrt(np.diag(covariance)[6:]), used), covariance

@@ -44,18 +44,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from armstrong.calibration.corner_model import (
-    _NUISANCE_STEPS,
-    _POSE_STEPS,
     ARM_SIGMA_MM,
-    _ex,
-    _jacobian,
-    _Model,
-    _Noise,
-    _weights,
-    _whiteners,
+    NUISANCE_STEPS,
+    POSE_STEPS,
+    CornerModel,
+    SampleNoise,
+    exercises_or_default,
+    numerical_jacobian,
     sample_covariance,
+    weights,
+    whiteners,
 )
-from armstrong.calibration.diagnosis import _diagnose, _diagnose_with_covariance
+from armstrong.calibration.diagnosis import diagnose, diagnose_with_covariance
 from armstrong.calibration.noise import MIN_SIGMA_PX, CornerNoise, fit_pose_noise, frame_noise, joint_bounds
 from armstrong.calibration.samples import Sample, sample_T_base_ee, tag_corners_mm
 from armstrong.calibration.tolerances import _PRIOR, NUISANCE, prior_for
@@ -129,7 +129,7 @@ class Refinement:
 
 def _corner_model(samples: Sequence[Sample], tag_size_mm: float, ex: Exercises | None) -> tuple[np.ndarray, np.ndarray]:
     """Corners in the base frame (N*4, 3) from the arm and the mount; detected pixels (N*4, 2)."""
-    ex = _ex(ex)
+    ex = exercises_or_default(ex)
     T_ee_tag = ex.get_gripper_to_tag()
     corners_tag = tag_corners_mm(tag_size_mm)
     p_base = np.concatenate(
@@ -162,12 +162,12 @@ def reprojection_errors(
 
 
 def _fit_noise(
-    model: _Model,
+    model: CornerModel,
     pose: np.ndarray,
     nuisance: np.ndarray | None,
     n_parameters: float,
     frames: Sequence[ArrayLike] | None,
-) -> tuple[_Noise, CornerNoise]:
+) -> tuple[SampleNoise, CornerNoise]:
     """The noise that makes the fit's residuals most likely: per-pose bias along and across, the arm's sigma.
 
     Gaussian likelihood of each sample's 8 residuals under :func:`sample_covariance`, the
@@ -191,7 +191,7 @@ def _fit_noise(
         bias_px=(float(bias[0]), float(bias[1])),
         frames=float(len(counts) / np.sum(1.0 / counts)),
     )
-    return _Noise(variance, float(arm_mm)), split
+    return SampleNoise(variance, float(arm_mm)), split
 
 
 def refine(
@@ -241,7 +241,7 @@ def refine_with_uncertainty(
     """The weighted refinement, its noise floor, its 95 % bounds and the diagnostic fit.
 
     1. A robust fit (Huber loss) of the camera pose, with a first guess of the corner noise.
-    2. The diagnostic fit (:func:`_diagnose`): the pose and :data:`NUISANCE` free under
+    2. The diagnostic fit (:func:`diagnose`): the pose and :data:`NUISANCE` free under
        :data:`LAB_TOLERANCES`, with the depth image's distance to each tag as extra evidence;
        the corner noise is then estimated from its residuals (unit-variance weighted residuals
        at the median sample), and the per-sample ``chi2`` come from it.
@@ -287,17 +287,17 @@ def refine_with_uncertainty(
         raise ArmstrongError(f"refine: {len(samples)} sample(s); a least-squares fit needs at least 2")
     if frames is not None and len(frames) != len(samples):
         raise ArmstrongError(f"refine: {len(frames)} sets of frames for {len(samples)} samples: give one per sample")
-    model = _Model(samples, as_transform(T_initial, "T_initial"), intrinsics, tag_size_mm, ex)
+    model = CornerModel(samples, as_transform(T_initial, "T_initial"), intrinsics, tag_size_mm, ex)
     sigma = 0.3 if corner_sigma_px is None else float(corner_sigma_px)
     pose = _fit_pose(model, np.zeros(6), sigma, robust=True)
     nuisance: dict[str, tuple[float, float]] = {}
     at: tuple[np.ndarray, np.ndarray | None] = (pose, None)
     used = 6.0
     if diagnose_fit:
-        fit = _diagnose(model, pose, sigma)
+        fit = diagnose(model, pose, sigma)
         if corner_sigma_px is None:
             sigma = _corner_sigma(model, fit.x[:6], fit.x[6:])
-            fit = _diagnose(model, fit.x[:6], sigma)
+            fit = diagnose(model, fit.x[:6], sigma)
         chi2 = _chi2(model, fit.x[:6], fit.x[6:], max(sigma, CHI2_SIGMA_FLOOR_PX))
         estimate, spread = fit.x[6:], fit.spread
         nuisance = {name: (float(e), float(s)) for name, e, s in zip(NUISANCE, estimate, spread, strict=True)}
@@ -308,23 +308,23 @@ def refine_with_uncertainty(
         # the weights: the noise most likely given what the fit leaves (its own unknowns discounted)
         noise, split = _fit_noise(model, *at, used, frames)
     else:
-        noise, split = _Noise.isotropic(model.n, sigma), None
+        noise, split = SampleNoise.isotropic(model.n, sigma), None
     pose = _fit_pose(model, pose, noise, robust=False)
     if not diagnose_fit:
         chi2 = _chi2(model, pose, None, max(sigma, CHI2_SIGMA_FLOOR_PX))
-    W = _weights(model, pose, noise)
+    W = weights(model, pose, noise)
 
     def whitened(x: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
         return np.einsum("nij,nj->ni", W, model.corner_residuals(x, n)).ravel()
 
-    J = _jacobian(whitened, pose, _POSE_STEPS)
+    J = numerical_jacobian(whitened, pose, POSE_STEPS)
     covariance = np.linalg.inv(J.T @ J)  # the least-squares covariance at the fitted noise
     floor = _rms(covariance)
     frame_floor = None
     if split is not None and np.all(np.isfinite(split.frame_px)):
         frame_var = np.maximum(np.square(split.frame_px)[None, :] / split.frames, MIN_SIGMA_PX**2)
-        frame_only = _Noise(np.broadcast_to(frame_var, (model.n, 2)), noise.arm_mm)
-        J_f = np.einsum("nij,njk->nik", _weights(model, pose, frame_only), _raw_jacobian(model, pose)).reshape(-1, 6)
+        frame_only = SampleNoise(np.broadcast_to(frame_var, (model.n, 2)), noise.arm_mm)
+        J_f = np.einsum("nij,njk->nik", weights(model, pose, frame_only), _raw_jacobian(model, pose)).reshape(-1, 6)
         frame_floor = _rms(np.linalg.inv(J_f.T @ J_f))
     T_refined = model.camera_pose(pose)
     prior = _PRIOR if tolerances is None else prior_for(tolerances)
@@ -335,10 +335,12 @@ def refine_with_uncertainty(
         # (max(tolerance, |estimate|) counted every estimate's scatter as bias: 100 % coverage.)
         declared = None
         if tolerances is not None or np.count_nonzero(np.isfinite(model.depth)) >= MIN_DEPTH_SAMPLES:
-            declared = _diagnose(model, at[0], noise, prior)
+            declared = diagnose(model, at[0], noise, prior)
         if tolerances is not None:  # the rig's own tolerances: the same fit under them as priors
             estimate, spread = declared.x[6:], declared.spread
-        J_n = _jacobian(lambda n: whitened(pose, np.r_[n, 0.0]), np.zeros(len(NUISANCE) - 1), _NUISANCE_STEPS[:-1])
+        J_n = numerical_jacobian(
+            lambda n: whitened(pose, np.r_[n, 0.0]), np.zeros(len(NUISANCE) - 1), NUISANCE_STEPS[:-1]
+        )
         sensitivity = -covariance @ J.T @ J_n
         mean_square = estimate[:-1] ** 2 + spread[:-1] ** 2
         covariance = covariance + sensitivity @ np.diag(mean_square) @ sensitivity.T
@@ -373,16 +375,16 @@ def _rms(covariance: np.ndarray) -> dict[str, float]:
     }
 
 
-def _raw_jacobian(model: _Model, pose: np.ndarray) -> np.ndarray:
+def _raw_jacobian(model: CornerModel, pose: np.ndarray) -> np.ndarray:
     """d(corner residuals) / d(pose), (N, 8, 6) px per rad or mm."""
-    J = _jacobian(lambda x: model.corner_residuals(x).ravel(), pose, _POSE_STEPS)
+    J = numerical_jacobian(lambda x: model.corner_residuals(x).ravel(), pose, POSE_STEPS)
     return J.reshape(model.n, 8, 6)
 
 
-def _fit_pose(model: _Model, pose: np.ndarray, sigma: float | _Noise, *, robust: bool) -> np.ndarray:
+def _fit_pose(model: CornerModel, pose: np.ndarray, sigma: float | SampleNoise, *, robust: bool) -> np.ndarray:
     from scipy.optimize import least_squares
 
-    W = _weights(model, pose, sigma)
+    W = weights(model, pose, sigma)
 
     def whitened(x: np.ndarray) -> np.ndarray:
         return np.einsum("nij,nj->ni", W, model.corner_residuals(x)).ravel()
@@ -391,12 +393,12 @@ def _fit_pose(model: _Model, pose: np.ndarray, sigma: float | _Noise, *, robust:
     return least_squares(whitened, pose, x_scale=[0.01] * 3 + [5.0] * 3, **options).x
 
 
-def _chi2(model: _Model, pose: np.ndarray, nuisance: np.ndarray | None, sigma: float) -> np.ndarray:
-    W = _weights(model, pose, sigma)
+def _chi2(model: CornerModel, pose: np.ndarray, nuisance: np.ndarray | None, sigma: float) -> np.ndarray:
+    W = weights(model, pose, sigma)
     return np.sum(np.einsum("nij,nj->ni", W, model.corner_residuals(pose, nuisance)) ** 2, axis=1)
 
 
-def _corner_sigma(model: _Model, pose: np.ndarray, nuisance: np.ndarray | None) -> float:
+def _corner_sigma(model: CornerModel, pose: np.ndarray, nuisance: np.ndarray | None) -> float:
     """The corner noise that gives unit-variance weighted residuals at the median sample (px)."""
     candidates = np.geomspace(0.02, 10.0, 60)
     scores = [np.median(_chi2(model, pose, nuisance, s)) / 7.34 for s in candidates]  # 7.34: chi2(8)'s median
@@ -440,15 +442,15 @@ def refit_freeing(
         Its 95 % bounds, ``rotation_deg`` and ``translation_mm`` (its posterior, all of
         :data:`NUISANCE` free under their priors).
     """
-    model = _Model(samples, refinement.T_base_camera, intrinsics, tag_size_mm, ex)
+    model = CornerModel(samples, refinement.T_base_camera, intrinsics, tag_size_mm, ex)
     prior = _PRIOR.copy() if tolerances is None else prior_for(tolerances)
     for name in names:
         k = NUISANCE.index(name)
         prior[k] = max(_PRIOR[k], prior[k], 3.0 * abs(refinement.nuisance.get(name, (0.0, 0.0))[0]))
-    noise: float | _Noise = refinement.corner_sigma_px
+    noise: float | SampleNoise = refinement.corner_sigma_px
     if refinement.sample_variance_px2 is not None and len(refinement.sample_variance_px2) == model.n:
-        noise = _Noise(refinement.sample_variance_px2, refinement.arm_sigma_mm)
-    fit, covariance = _diagnose_with_covariance(model, np.zeros(6), noise, prior)
+        noise = SampleNoise(refinement.sample_variance_px2, refinement.arm_sigma_mm)
+    fit, covariance = diagnose_with_covariance(model, np.zeros(6), noise, prior)
     return model.camera_pose(fit.x[:6]), joint_bounds(covariance)
 
 
@@ -465,9 +467,9 @@ def predicted_chi2(
     Used to tell a stale frame (its corners match the previous pose) from another outlier.
     """
     T = refinement.T_base_camera
-    model = _Model(model_samples, T, intrinsics, tag_size_mm, ex)
+    model = CornerModel(model_samples, T, intrinsics, tag_size_mm, ex)
     P = model.shift_jacobians(np.zeros(6))
-    W = _whiteners(sample_covariance(P, refinement.corner_sigma_px))
+    W = whiteners(sample_covariance(P, refinement.corner_sigma_px))
     observed = np.concatenate([s.corners_px for s in samples])
     r = (model.pixels(np.zeros(6)) - observed).reshape(model.n, 8)
     return np.sum(np.einsum("nij,nj->ni", W, r) ** 2, axis=1)
