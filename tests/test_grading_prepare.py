@@ -1,22 +1,27 @@
-"""Issue #18 item 11, fourth round: a submission graded cheaper, to the same results.
+"""Issue #18 item 11, fourth and fifth rounds: a submission graded cheaper, to the same results.
 
 Each shortcut (the preparation's unchecked constructions, the reference's arguments without
-their text, the call's text written directly, the mistakes' answers computed as read, the
-channel's one-pass number check, the judge's exact-match pass, the feedback's number text) is
-pinned here to the long way it replaces. Throughput is measured by
-``benchmarks/bench_grading.py``, never timed here.
+their text, the call's text written directly, arrays in a narrower type where no bit is lost,
+the worker's answers written together, the mistakes' answers computed as read, the channel's
+one-pass number check, the judge's exact-match pass, the feedback's number text) is pinned
+here to the long way it replaces. Throughput is measured by ``benchmarks/bench_grading.py``,
+never timed here.
 """
 
 import json
+import os
+import signal
+import time
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from armstrong.grading import publish
 from armstrong.grading.cases import packed_json
-from armstrong.grading.harness import decode_input, encode_input
+from armstrong.grading.harness import NARROW_FROM, answer_pipe, decode_input, encode_input, pack_array
 from armstrong.grading.hidden import expected_values, random_tests
 from armstrong.grading.records import build, calibration_simplified, click_and_go, solve_three_pose_eye_in_hand
 from armstrong.transforms import axis_angle_from_rotation, invert, make_transform, rotation_from_axis_angle
@@ -81,6 +86,99 @@ def test_the_cheaper_preparation_gives_the_long_way_s_bits(monkeypatch):
 @given(arguments)
 def test_a_case_s_text_is_json_s_text_of_its_packed_form(value):
     assert packed_json(value) == json.dumps(encode_input(value, packed=True))
+
+
+whole_numbers = hnp.arrays(
+    np.float64,
+    hnp.array_shapes(min_dims=1, max_dims=3, min_side=4, max_side=9),
+    elements=st.integers(-70000, 70000).map(float) | st.sampled_from([-0.0, 0.5, 1e-300, 3.0e38, np.nan, np.inf]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(whole_numbers | arrays)
+def test_an_array_sent_in_a_narrower_type_decodes_to_the_same_bits(array):
+    """A narrower type is used exactly where every number survives it, -0.0 and NaN staying float64."""
+    packed = pack_array(array)
+    back = decode_input(json.loads(json.dumps(packed)))
+    assert back.dtype == np.float64 and back.shape == array.shape and back.tobytes() == array.tobytes()
+    assert back.flags.writeable and back.flags.owndata
+    with np.errstate(all="ignore"):
+        whole = np.isfinite(array) & (array == np.floor(array)) & (array >= -32768) & (array <= 32767)
+    fits = array.size >= NARROW_FROM and whole.all() and not (np.signbit(array) & (array == 0)).any()
+    assert (packed.get("d") == "<i2") == bool(fits)
+
+
+def test_a_depth_image_travels_as_whole_numbers_in_a_quarter_of_the_text():
+    """click_and_go's 80 x 60 depth images were 51 kB of base64 float64 a call, 60 % of what a worker read."""
+    example = click_and_go.RECORD.public[0]
+    image = example.args[2]
+    wire = publish_case(example.args)
+    assert image.size == 4800 and '"d": "<i2"' in wire
+    assert len(wire) < 0.3 * image.size * 8 * 4 / 3
+
+
+def publish_case(args):
+    from armstrong.grading.cases import Case
+
+    return Case("c", "click_and_go", args).wire
+
+
+@pytest.fixture
+def restore_sigalrm():
+    previous = signal.getsignal(signal.SIGALRM)
+    yield
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+def test_answers_are_held_together_and_written_within_the_hold_time(restore_sigalrm):
+    """Held, not lost: the timer writes them whatever runs meanwhile (here a sleep), and flush writes at once."""
+    read, write = os.pipe()
+    os.set_blocking(read, False)
+    try:
+        send, flush = answer_pipe(write, hold_s=0.05)
+        lines = [f'{{"event": "result", "id": "c{i}"}}\n' for i in range(50)]
+        for line in lines:
+            send(line)
+        with pytest.raises(BlockingIOError):
+            os.read(read, 1 << 16)  # nothing written yet
+        time.sleep(0.3)  # interrupted by the timer, whose handler writes, and resumed
+        assert os.read(read, 1 << 16) == "".join(lines).encode()
+        send("last\n")
+        flush()
+        assert os.read(read, 64) == b"last\n"
+    finally:
+        os.close(read)
+        os.close(write)
+
+
+STOPS = {  # a call that never ends (Python code: the timer still writes), one that ends its worker
+    "hangs": ("        while True:\n            pass\n", "timeout", "within 0.5 s"),
+    "exits": ("        os._exit(7)\n", "crash", "exit"),
+}
+
+
+@pytest.mark.parametrize("isolation", ["none", "bwrap"])
+@pytest.mark.parametrize("stop", STOPS)
+def test_the_answers_before_a_call_that_stops_its_worker_still_count(isolation, stop):
+    """Quick calls of one function, then one that hangs or ends the worker: only it fails (and the rest of
+    its function, judged alike), never the quick ones before it, whose answers the worker may have held."""
+    from armstrong.grading.channel import run_calls
+    from armstrong.grading.sandbox import Limits, Runtime
+
+    body, status, words = STOPS[stop]
+    source = f"import os\ndef f(x):\n    if x > 5:\n{body}    return x\n"
+    values = [1.0, 2.0, 3.0, 9.0, 4.0]
+    calls = [{"id": f"c{i}", "function": "f", "args": [encode_input(x)]} for i, x in enumerate(values)]
+    calls.insert(0, {"id": "other", "function": "g", "args": []})  # no such function: an answer all the same
+    with Runtime() as runtime:
+        report = run_calls(source, calls, runtime=runtime, limits=Limits(timeout_s=0.5), isolation=isolation)
+    statuses = [report.outcomes[f"c{i}"].status for i in range(len(values))]
+    assert report.outcomes["other"].status == "error" and report.outcomes["other"].error_type == "missing"
+    assert statuses == ["ok", "ok", "ok", status, status], report.outcomes
+    assert [report.outcomes[f"c{i}"].value["data"] for i in range(3)] == [[1.0], [2.0], [3.0]]
+    assert words in report.outcomes["c3"].message and "not run" in report.outcomes["c4"].message
 
 
 def _same(a, b):

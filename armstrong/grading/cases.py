@@ -17,7 +17,6 @@ the fly by :mod:`armstrong.grading.publish`. The hidden tests are in
 
 from __future__ import annotations
 
-import binascii
 import functools
 import hashlib
 import json
@@ -30,7 +29,7 @@ import numpy as np
 from armstrong.errors import ArmstrongError
 from armstrong.exercises import PUBLIC_CHECKS, PUBLIC_CHECKS_FORMAT, RECORDS_DIR
 from armstrong.grading.diagnose import Expected
-from armstrong.grading.harness import encode_input
+from armstrong.grading.harness import encode_input, pack_array
 
 
 @dataclass(frozen=True)
@@ -76,9 +75,9 @@ def packed_json(value: Any) -> str:
         return '{"t": "list", "v": [' + ", ".join(packed_json(v) for v in value) + "]}"
     if isinstance(value, dict):  # a scripted rig: its description as JSON writes it
         return json.dumps(encode_input(value, packed=True))
-    array = np.asarray(value, dtype=float)
-    data = binascii.b2a_base64(array.astype("<f8").tobytes(), newline=False).decode()
-    return '{"t": "f64", "v": "' + data + '", "s": [' + ", ".join(str(n) for n in array.shape) + "]}"
+    packed = pack_array(value)
+    narrow = f', "d": "{packed["d"]}"' if "d" in packed else ""
+    return '{"t": "f64", "v": "' + packed["v"] + '", "s": [' + ", ".join(map(str, packed["s"])) + "]" + narrow + "}"
 
 
 def _number(value: Any) -> str:

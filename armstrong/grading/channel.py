@@ -1,10 +1,11 @@
 """The grading protocol between the grader and a worker, and its strict parser.
 
 The worker runs a student's code, so every byte it sends is hostile. The grader writes
-the calls (a JSON line each, a few ahead) on the worker's stdin; the worker runs them in
-order and answers each on its result pipe with one JSON line. Each call's clock is the
-grader's: it starts when the previous answer arrives. The grader never lets the worker
-steer it:
+the calls (a JSON line each, all at once) on the worker's stdin; the worker runs them in
+order and answers each on its result pipe with one JSON line, several written together (an
+answer waits at most :data:`~armstrong.grading.harness.HOLD_S` while Python code runs). Each
+call's clock is the grader's: it starts when the previous answer arrives. The grader never
+lets the worker steer it:
 
 - a line is at most :data:`MAX_LINE` bytes and nests at most :data:`MAX_DEPTH` levels
   (``json`` would recurse on 200 000 ``[``);
@@ -449,6 +450,7 @@ def run_calls(
                     "timeout", message=f"not run: the submission used up its {limits.submission_timeout_s:g} s"
                 )
             break
+        output_before, dropped_before = len(output), dropped
         talk = _Conversation(Worker(runtime, job, isolation, limits, slot), output, limits)
         current: dict[str, Any] | None = None
         refused: list[str] = []
@@ -511,6 +513,13 @@ def run_calls(
         finally:
             returncode = talk.close(failure == "ended" or not (failure or report.protocol_error))
             dropped += talk.dropped
+        if failure == "ended" and current is not None and "hold_s" not in job:
+            # It died in a call, maybe holding answers of calls before it (harness.answer_pipe):
+            # those calls run again in a worker that answers each at once, and the death is its call's.
+            job = {**job, "hold_s": 0.0}
+            del output[output_before:]
+            dropped = dropped_before
+            continue
         if report.protocol_error:
             for call in pending:
                 report.outcomes[call["id"]] = CallOutcome("protocol", message=report.protocol_error)

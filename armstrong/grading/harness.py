@@ -12,9 +12,9 @@ the student's code runs it
 2. in bubblewrap as root: mounts the scratch tmpfs with a size and file-count cap, and
    switches to its unprivileged uid (``container``: only the uid switch),
 3. sets resource limits (memory, CPU time, file size, open files, processes, no core dumps),
-4. installs an audit hook (a second layer) that refuses file access outside the scratch
-   folder (reads also inside the standard library, but not its package folders, and
-   NumPy), more than ``scratch_files`` new files, subprocesses, sockets, ctypes, sqlite3,
+4. installs an audit hook (a second layer, :mod:`armstrong.grading.audit_hook`) that refuses
+   file access outside the scratch folder (reads also inside the standard library, but not
+   its package folders, and NumPy), more than ``scratch_files`` new files, subprocesses, sockets, ctypes, sqlite3,
    C extensions from elsewhere or under another name, new built-in modules, and frame or
    garbage-collector introspection.
 
@@ -38,12 +38,48 @@ MAX_SIZE, MAX_NDIM, MAX_DIM = 256, 3, 16
 MAX_ITEMS = 16
 
 
+#: Narrower types an array of at least :data:`NARROW_FROM` numbers travels in when every one of
+#: its numbers converts back to the very same float64 bits (a depth image's whole numbers in
+#: ``int16``: a quarter of the bytes to write, read and decode); tried in this order.
+NARROW_TYPES = ("<i2", "<i4", "<f4")
+NARROW_FROM = 64
+
+
+def pack_array(array: Any) -> dict[str, Any]:
+    """A float64 array as its bytes in base64, in the narrowest of :data:`NARROW_TYPES` that loses nothing.
+
+    ``"d"`` names the narrower type, if any; :func:`decode_input` gives back the same float64
+    bits either way (a NaN's payload and -0.0 included: such an array stays float64).
+
+    Examples
+    --------
+    >>> pack_array([0.5, 2.0])
+    {'t': 'f64', 'v': 'AAAAAAAA4D8AAAAAAAAAQA==', 's': [2]}
+    >>> pack_array([4500.0] * 64)["d"], float(decode_input(pack_array([4500.0] * 64)).sum())
+    ('<i2', 288000.0)
+    """
+    import numpy as np
+
+    array = np.asarray(array, dtype="<f8")
+    packed = {"t": "f64", "v": "", "s": [*array.shape]}
+    data = array.tobytes()
+    if array.size >= NARROW_FROM:
+        with np.errstate(all="ignore"):  # a cast that overflows is a type that does not fit
+            for narrow in NARROW_TYPES:
+                candidate = array.astype(narrow)
+                if candidate.astype("<f8").tobytes() == data:
+                    data, packed["d"] = candidate.tobytes(), narrow
+                    break
+    packed["v"] = binascii.b2a_base64(data, newline=False).decode()
+    return packed
+
+
 def encode_input(value: Any, packed: bool = False) -> dict[str, Any]:
     """Describe an exercise argument as plain data (tagged JSON).
 
-    ``packed``: an array as its float64 bytes in base64 (the line to a worker: a depth image
-    is 4800 numbers, which JSON writes and reads ten times slower), else a list of numbers
-    (the public data a student's bundle reads). :func:`decode_input` reads both, to the same array.
+    ``packed``: an array as its bytes in base64 (:func:`pack_array`: the line to a worker, where
+    a depth image is 4800 numbers, which JSON writes and reads ten times slower), else a list of
+    numbers (the public data a student's bundle reads). :func:`decode_input` reads both, to the same array.
 
     Examples
     --------
@@ -62,14 +98,9 @@ def encode_input(value: Any, packed: bool = False) -> dict[str, Any]:
         return {"t": "float", "v": float(value)}
     if isinstance(value, tuple):
         return {"t": "list", "v": [encode_input(v, packed) for v in value]}
-    array = np.asarray(value, dtype=float)
     if packed:
-        return {
-            "t": "f64",
-            "v": binascii.b2a_base64(array.astype("<f8").tobytes(), newline=False).decode(),
-            "s": [*array.shape],
-        }
-    return {"t": "array", "v": array.tolist()}
+        return pack_array(value)
+    return {"t": "array", "v": np.asarray(value, dtype=float).tolist()}
 
 
 def decode_input(data: dict[str, Any]) -> Any:
@@ -94,7 +125,8 @@ def decode_input(data: dict[str, Any]) -> Any:
     if kind == "list":
         return [decode_input(v) for v in value]
     if kind == "f64":  # a copy: writable, and the machine's own float64
-        return np.frombuffer(binascii.a2b_base64(value), dtype="<f8").reshape(data["s"]).astype(float)
+        raw = np.frombuffer(binascii.a2b_base64(value), dtype=data.get("d", "<f8"))
+        return raw.reshape(data["s"]).astype(float)
     return np.array(value, dtype=float)
 
 
@@ -187,230 +219,6 @@ _PREIMPORT = (
     "armstrong.arm",
 )
 
-#: Audit events refused outright (prefix match), and modules that may not be imported.
-_DENY_EVENTS = (
-    "socket.",
-    "ctypes.",
-    "subprocess.",
-    "os.exec",
-    "os.spawn",
-    "os.posix_spawn",
-    "os.fork",
-    "os.forkpty",
-    "os.system",
-    "os.kill",
-    "os.killpg",
-    "signal.pthread_kill",
-    "pty.",
-    "mmap.",
-    "gc.get_",
-    "sys._getframe",
-    "sys._current_frames",
-    "sys.settrace",
-    "sys.setprofile",
-    "object.__getattr__",
-    "code.__new__",
-    "function.__new__",
-    "sys.addaudithook",
-    "os.setuid",
-    "os.setgid",
-    "resource.setrlimit",
-    "shutil.",
-    "urllib.",
-    "http.",
-    "ftplib.",
-    "smtplib.",
-    "telnetlib.",
-    "webbrowser.",
-    "os.startfile",
-    "sqlite3.",  # a connection opens files, and ATTACHes more, with no "open" event
-)
-_DENY_IMPORTS = frozenset(
-    "_posixsubprocess subprocess socket _socket ssl multiprocessing _multiprocessing "
-    "asyncio concurrent ctypes _ctypes mmap pty fcntl solutions armstrong.grading "
-    "armstrong.exercises urllib http sqlite3 _sqlite3 _xxsubinterpreters _xxinterpchannels _interpreters "
-    "_testcapi _testinternalcapi _testmultiphase _testsinglephase _testbuffer _testimportmultiple _ctypes_test "
-    "_xxtestfuzz".split()  # a subinterpreter has no audit hook; the _test* modules poke memory
-)
-_PATH_EVENTS = frozenset(
-    "os.remove os.rename os.rmdir os.mkdir os.chmod os.chown os.link os.symlink os.truncate "
-    "os.utime os.listdir os.scandir os.chdir os.chflags os.mkfifo os.mknod glob.glob "
-    "os.removexattr os.setxattr".split()
-)
-_WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_CREAT | os.O_TRUNC | os.O_APPEND
-
-
-def _make_audit_hook(
-    scratch: str, read_roots: tuple[str, ...], send: Any, max_files: int, hidden: tuple[str, ...] = ()
-) -> Any:
-    """The audit hook; it uses only names bound here, before the student's code runs.
-
-    Module attributes (``os.path.realpath``, ``builtins.any`` ...) can be monkeypatched by
-    the student, so the hook resolves paths itself with the ``posix`` functions and the
-    unbound ``str`` methods captured below, and refuses what it cannot judge (path objects,
-    ``str`` subclasses, a path too long to check): an exception in the hook always means
-    "refused". The ``open`` event does not carry a ``dir_fd``, so no directory may be opened
-    at all, scratch included: with no directory fd, every relative path is relative to the
-    working folder, which is what the hook resolves against. An extension module is loaded
-    only from the standard library or NumPy (never from scratch, where the student could
-    write one, nor from a package folder), and only under its own name (``_imp.create_dynamic`` runs ``PyInit_<last
-    part of the name>``, so ``x._socket`` would load ``_socket``). CPython 3.11 audits
-    neither thread starts nor signal handlers, so a second thread could still swap a checked
-    path before the kernel opens it: the operating system's isolation is the first layer.
-    """
-    import posix
-
-    lstat, readlink, getcwd = posix.lstat, posix.readlink, posix.getcwd
-    type_, str_, bytes_, int_, len_ = type, str, bytes, int, len
-    split, join, startswith, decode = str.split, str.join, str.startswith, bytes.decode
-    deny_events, deny_imports, path_events, write_flags = _DENY_EVENTS, _DENY_IMPORTS, _PATH_EVENTS, _WRITE_FLAGS
-    scratch_roots, listable = (scratch,), (scratch, *read_roots)
-    extension_roots = tuple(r for r in read_roots if r != scratch and not startswith(r, "/dev/"))
-    missing = (2, 20)  # ENOENT, ENOTDIR: not there (yet); any other error: cannot judge
-    two_paths = ("os.rename", "os.link", "os.symlink")
-    S_IFMT, S_IFLNK, S_IFDIR = 0o170000, 0o120000, 0o040000
-    denied: list[str] = []
-    made = [0]  # files and folders created in scratch
-    creating = ("os.mkdir", "os.symlink", "os.link", "os.mkfifo", "os.mknod")
-
-    def refuse(what: str) -> None:
-        # Tell the grader (the student may catch the exception; the report stays).
-        if len_(denied) < 20:
-            denied.append(what)
-            send({"event": "refused", "what": what})
-        raise PermissionError(f"the grader's sandbox refused: {what}")
-
-    def resolve(path: Any) -> str | None:
-        """Absolute, normalised, symlinks followed; None for anything else than a plain path."""
-        if type_(path) is bytes_:
-            path = decode(path, "utf-8", "surrogateescape")
-        if type_(path) is not str_:
-            return None
-        if not startswith(path, "/"):
-            path = getcwd() + "/" + path
-        pending, parts, hops, index = split(path, "/"), [], 0, 0
-        while index < len_(pending):
-            part = pending[index]
-            index += 1
-            if part == "" or part == ".":
-                continue
-            if part == "..":
-                if parts:
-                    parts.pop()
-                continue
-            parts.append(part)
-            try:
-                mode = lstat("/" + join("/", parts)).st_mode
-            except OSError as exc:
-                if exc.errno in missing:
-                    continue  # not there (yet): taken literally
-                return None  # e.g. over PATH_MAX: the kernel would resolve it from the working folder
-            if mode & S_IFMT == S_IFLNK:
-                hops += 1
-                if hops > 40:
-                    return None
-                target = readlink("/" + join("/", parts))
-                parts.pop()
-                if startswith(target, "/"):
-                    parts = []
-                pending, index = split(target, "/") + pending[index:], 0
-        return "/" + join("/", parts)
-
-    def inside(path: str | None, roots: tuple[str, ...]) -> bool:
-        """In one of ``roots``, unless a deeper ``hidden`` folder holds it (the standard
-        library's site-packages, where e.g. cffi would call C freely; NumPy is a root of its own)."""
-        if path is None:
-            return False
-        deepest, found = -1, False
-        for group, verdict in ((roots, True), (hidden, False)):
-            for root in group:
-                if (path == root or startswith(path, root + "/")) and len_(root) > deepest:
-                    deepest, found = len_(root), verdict
-        return found
-
-    def is_dir(path: str) -> bool:
-        try:
-            return lstat(path).st_mode & S_IFMT == S_IFDIR
-        except OSError:
-            return False
-
-    def exists(path: str) -> bool:
-        try:
-            lstat(path)
-            return True
-        except OSError:
-            return False
-
-    def link_target(content: Any, link: Any) -> str | None:
-        if type_(content) is bytes_:
-            content = decode(content, "utf-8", "surrogateescape")
-        if type_(link) is bytes_:
-            link = decode(link, "utf-8", "surrogateescape")
-        if type_(content) is not str_ or type_(link) is not str_:
-            return None
-        if startswith(content, "/"):
-            return content
-        return join("/", split(link, "/")[:-1] + [content])
-
-    def count_new(what: str) -> None:
-        made[0] += 1
-        if made[0] > max_files:
-            refuse(f"making more than {max_files} files ({what})")
-
-    def hook(event: str, args: tuple) -> None:
-        if event == "open":
-            path, mode, flags = args
-            if type_(path) is int_:
-                return  # an fd it already has
-            where = resolve(path)
-            writing = (type_(mode) is str_ and ("w" in mode or "a" in mode or "x" in mode or "+" in mode)) or (
-                type_(flags) is int_ and flags & write_flags != 0
-            )
-            if where is not None and is_dir(where):
-                refuse(f"opening the folder {where}")  # a dir_fd would anchor relative paths anywhere
-            if inside(where, scratch_roots):
-                if writing and where is not None and not exists(where):
-                    count_new(where)
-                return
-            if not writing and inside(where, read_roots):
-                return
-            refuse(f"{'writing' if writing else 'reading'} {where or repr(path)}")
-        elif event == "import":
-            name, filename = args[0], args[1] if len_(args) > 1 else None
-            if type_(name) is not str_:
-                refuse(f"import {name!r}")
-            parts = split(name, ".")
-            for index in range(len_(parts)):
-                if join(".", parts[: index + 1]) in deny_imports or parts[index] in deny_imports:
-                    refuse(f"import {name!r}")
-            if filename is not None:  # _imp.create_dynamic: a C extension's file
-                where = resolve(filename)
-                stem = split(split(where or "", "/")[-1], ".")[0]
-                if stem != parts[-1] or not inside(where, extension_roots):
-                    refuse(f"loading {filename!r} as the module {name!r}")
-        elif event == "armstrong.create_builtin":
-            refuse(f"creating the built-in module {args[0]!r}")
-        elif event in path_events:
-            target = args[0] if args else None
-            if target is None and (event == "os.listdir" or event == "os.scandir"):
-                return  # the current folder, which is scratch
-            roots = listable if event in ("os.listdir", "os.scandir") else scratch_roots
-            if event == "os.symlink" and len_(args) > 1:
-                target = link_target(args[0], args[1])  # the kernel reads it from the link's folder
-            ok = inside(resolve(target), roots)
-            if event in two_paths:
-                ok = ok and len_(args) > 1 and inside(resolve(args[1]), scratch_roots)
-            if not ok:
-                refuse(f"{event}({target!r})")
-            if event in creating:
-                count_new(f"{event}({target!r})")
-        else:
-            for prefix in deny_events:
-                if startswith(event, prefix):
-                    refuse(event)
-
-    return hook
-
 
 def _mount_scratch(scratch: str, limits: dict[str, Any], own_mounts: bool) -> str:
     """A fresh tmpfs on ``scratch`` with a size and a file-count cap (needs CAP_SYS_ADMIN).
@@ -492,25 +300,6 @@ def _hide_kit(allowlist: dict[str, list[str]]) -> None:
     sys.meta_path.insert(0, RefuseKit)
 
 
-def _close_create_builtin() -> None:
-    """No more built-in modules: ``_imp.create_builtin`` raises no audit event of its own.
-
-    Every allowed built-in module is imported already (:func:`_prepare`), so this refuses
-    only what the import rules deny (``_posixsubprocess``, ``_socket`` and ``fcntl`` are
-    built into Debian's ``python3``), reached without an import statement, e.g. through
-    ``importlib.machinery.BuiltinImporter.create_module``. Nothing keeps the original.
-    """
-    import _imp
-
-    audit = sys.audit
-
-    def create_builtin(spec: Any) -> None:
-        audit("armstrong.create_builtin", str(getattr(spec, "name", "?"))[:100])
-        raise ImportError("the grader's sandbox refused creating a built-in module")
-
-    _imp.create_builtin = create_builtin
-
-
 def preimport(job: dict[str, Any]) -> None:
     """Import what graded code may use (the zygote does it once for all its children)."""
     if job["sys_path"][0] not in sys.path:
@@ -526,8 +315,10 @@ def preimport(job: dict[str, Any]) -> None:
     ]
     for name in dict.fromkeys(wanted):
         importlib.import_module(name)
+    from audit_hook import DENY_IMPORTS  # beside this file in the worker's runtime folder
+
     for name in sys.builtin_module_names:  # all of them now: _imp.create_builtin is closed later
-        if name not in sys.modules and name not in _DENY_IMPORTS:
+        if name not in sys.modules and name not in DENY_IMPORTS:
             importlib.import_module(name)
 
 
@@ -560,22 +351,85 @@ def _prepare(job: dict[str, Any]) -> list[str]:
     return layers
 
 
+#: Longest an answer waits in the worker before it is written (s), while Python code runs: answers
+#: written together cost one write, and one wake-up of the grader, for many small calls. The grader's
+#: clock of the next call starts when an answer arrives, so this is the most time moved between two calls.
+HOLD_S = 0.002
+
+
+def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
+    """``send(line)`` and ``flush()`` for the result pipe ``fd``: lines are held, never longer than ``hold_s``.
+
+    The first line held arms a one-shot ``ITIMER_REAL`` (``setitimer(2)``) whose ``SIGALRM``
+    handler writes what is held, whatever runs then (a student's loop, a blocking read of the
+    next call); ``flush`` writes at once, the signal blocked meanwhile so the two writes never
+    interleave. ``hold_s`` 0: each line is written as it comes. A worker that dies in a call
+    loses what it held (the grader then runs those calls again with ``hold_s`` 0:
+    :func:`~armstrong.grading.channel.run_calls`); one that hangs in Python code loses nothing.
+
+    Examples
+    --------
+    >>> read, write = os.pipe()
+    >>> send, flush = answer_pipe(write)
+    >>> send("a\\n"); send("b\\n"); flush(); os.read(read, 10)
+    b'a\\nb\\n'
+    """
+    import signal
+
+    held: list[str] = []
+    write, join, setitimer, block = os.write, "".join, signal.setitimer, signal.pthread_sigmask
+    timer, alarm = signal.ITIMER_REAL, {signal.SIGALRM}
+
+    def write_held() -> None:
+        data = join(held).encode()
+        held.clear()
+        while data:
+            data = data[write(fd, data) :]
+
+    def on_alarm(signum: int, frame: Any) -> None:
+        try:
+            write_held()
+        except BaseException:  # noqa: S110  (never into the student's code: the grader sees the pipe)
+            pass
+
+    def send(line: str) -> None:
+        held.append(line)
+        if hold_s <= 0:
+            write_held()
+        elif len(held) == 1:
+            setitimer(timer, hold_s)
+
+    def flush() -> None:
+        block(signal.SIG_BLOCK, alarm)
+        try:
+            write_held()
+        finally:
+            setitimer(timer, 0)
+            block(signal.SIG_UNBLOCK, alarm)
+
+    signal.signal(signal.SIGALRM, on_alarm)
+    return send, flush
+
+
 def main() -> None:
-    """Run the job and calls read from stdin; answer on ``result_fd``."""
+    """Run the job and calls read from stdin; answer on ``result_fd`` (:func:`answer_pipe`)."""
     readline = sys.stdin.buffer.readline
     loads, dumps = json.loads, json.dumps
     job = loads(readline())
-    result = os.fdopen(job["result_fd"], "w", buffering=1)
-    write_line = result.write
+    hold, flush = answer_pipe(job["result_fd"], job.get("hold_s", HOLD_S))
 
-    def send(message: dict[str, Any]) -> None:
-        write_line(dumps(message) + "\n")
+    def send(message: dict[str, Any], now: bool = False) -> None:
+        hold(dumps(message) + "\n")
+        if now:
+            flush()
 
     try:
         layers = _prepare(job)
         if job["audit_hook"]:
+            from audit_hook import close_create_builtin, make_audit_hook  # beside this file (preimport's)
+
             sys.addaudithook(
-                _make_audit_hook(
+                make_audit_hook(
                     os.path.realpath(job["scratch"]),
                     tuple(job["read_roots"]),
                     send,
@@ -583,7 +437,7 @@ def main() -> None:
                     tuple(job.get("read_hidden", ())),
                 )
             )
-            _close_create_builtin()
+            close_create_builtin()
             layers.append("audit hook")
         import types
 
@@ -591,19 +445,20 @@ def main() -> None:
         module.__file__ = job["filename"]
         sys.modules["utils"] = module
     except Exception as exc:  # the grader's own failure, not the student's: say so
-        send({"event": "harness_error", "message": f"{type(exc).__name__}: {exc}"})
+        send({"event": "harness_error", "message": f"{type(exc).__name__}: {exc}"}, now=True)
         os._exit(3)
-    send({"event": "ready", "isolation": layers})
+    send({"event": "ready", "isolation": layers}, now=True)
     try:
         code = compile(job.pop("source"), job["filename"], "exec")
         exec(code, module.__dict__)
     except BaseException as exc:  # the student's import may fail in any way, exit included
-        send({"event": "import_error", "type": type(exc).__name__, "message": _message(exc)})
+        send({"event": "import_error", "type": type(exc).__name__, "message": _message(exc)}, now=True)
         os._exit(0)
-    send({"event": "imported"})
+    send({"event": "imported"}, now=True)
     while True:
         line = readline()
         if not line:
+            flush()
             break
         call = loads(line)
         function = getattr(module, call["function"], None)

@@ -160,7 +160,7 @@ class Runtime:
                 raise SandboxError(f"ARMSTRONG_GRADED_IMPORTS names armstrong/{name}, which the kit has not")
             (package / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, package / name)
-        for script in ("harness.py", "forkserver.py"):
+        for script in ("harness.py", "audit_hook.py", "forkserver.py"):
             shutil.copy2(PACKAGE_DIR / script, self.root / script)
         (self.root / EMPTY).mkdir()
         for path in [self.root, *self.root.rglob("*")]:
