@@ -181,6 +181,20 @@ def test_the_answers_before_a_call_that_stops_its_worker_still_count(isolation, 
     assert words in report.outcomes["c3"].message and "not run" in report.outcomes["c4"].message
 
 
+@pytest.mark.parametrize("isolation", ["none", "bwrap"])
+def test_a_submission_that_takes_the_alarm_signal_still_gets_its_answers(isolation):
+    """The timer is not the only writer: the worker writes all it holds after the last call it was sent
+    (the adversarial suite's frame-grabbing handler had held every answer until each call timed out)."""
+    from armstrong.grading.channel import run_calls
+    from armstrong.grading.sandbox import Limits, Runtime
+
+    source = "import signal\nsignal.signal(signal.SIGALRM, signal.SIG_IGN)\ndef f(x):\n    return 2 * x\n"
+    calls = [{"id": f"c{i}", "function": "f", "args": [encode_input(float(i))]} for i in range(5)]
+    with Runtime() as runtime:
+        report = run_calls(source, calls, runtime=runtime, limits=Limits(timeout_s=0.5), isolation=isolation)
+    assert [report.outcomes[f"c{i}"].value["data"] for i in range(5)] == [[0.0], [2.0], [4.0], [6.0], [8.0]]
+
+
 def _same(a, b):
     if isinstance(a, np.ndarray):
         flags = ("C_CONTIGUOUS", "WRITEABLE", "OWNDATA")

@@ -268,11 +268,12 @@ class LineReader:
         return lines
 
 
-def encode_call(call_id: str, function: str, args: list[Any] | str) -> bytes:
+def encode_call(call_id: str, function: str, args: list[Any] | str, last: bool = False) -> bytes:
     """One call as the line the grader writes to the worker's stdin.
 
     ``args`` is the list of arguments in :func:`~armstrong.grading.harness.encode_input`'s
     form, or its JSON text already (:attr:`~armstrong.grading.cases.Case.wire`): the same line.
+    ``last``: no call follows it for now (the worker writes every answer it holds after it).
 
     Examples
     --------
@@ -283,7 +284,8 @@ def encode_call(call_id: str, function: str, args: list[Any] | str) -> bytes:
     True
     """
     text = args if type(args) is str else json.dumps(args)
-    return f'{{"id": {json.dumps(call_id)}, "function": {json.dumps(function)}, "args": {text}}}\n'.encode()
+    end = ', "last": true}' if last else "}"
+    return f'{{"id": {json.dumps(call_id)}, "function": {json.dumps(function)}, "args": {text}{end}\n'.encode()
 
 
 #: ``refused`` notes kept per call (the rest are counted against :data:`MAX_MESSAGES` only).
@@ -478,7 +480,11 @@ def run_calls(
             # Every call written ahead at once, as the pipe takes them: a write and a wake-up per
             # call cost more than the smaller calls themselves. Each call's clock still starts
             # when the answer before it arrives (below).
-            talk.send(b"".join(encode_call(call["id"], call["function"], call["args"]) for call in order))
+            talk.send(
+                b"".join(
+                    encode_call(call["id"], call["function"], call["args"], last=call is order[-1]) for call in order
+                )
+            )
             for call in order:
                 current, refused, count = call, [], 0
                 talk.call_output = bytearray()

@@ -360,12 +360,15 @@ HOLD_S = 0.002
 def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
     """``send(line)`` and ``flush()`` for the result pipe ``fd``: lines are held, never longer than ``hold_s``.
 
-    The first line held arms a one-shot ``ITIMER_REAL`` (``setitimer(2)``) whose ``SIGALRM``
-    handler writes what is held, whatever runs then (a student's loop, a blocking read of the
-    next call); ``flush`` writes at once, the signal blocked meanwhile so the two writes never
-    interleave. ``hold_s`` 0: each line is written as it comes. A worker that dies in a call
-    loses what it held (the grader then runs those calls again with ``hold_s`` 0:
-    :func:`~armstrong.grading.channel.run_calls`); one that hangs in Python code loses nothing.
+    A line is written with the others held once the first of them is ``hold_s`` old, checked
+    at each line; and the first line held arms a one-shot ``ITIMER_REAL`` (``setitimer(2)``)
+    whose ``SIGALRM`` handler writes what is held while a long call runs (a student's loop, a
+    sleep). ``flush`` writes at once, the signal blocked meanwhile so the two writes never
+    interleave; the worker flushes after the last call it was sent, before it waits for more.
+    ``hold_s`` 0: each line is written as it comes. A worker that dies in a call loses what it
+    held (the grader then runs those calls again with ``hold_s`` 0:
+    :func:`~armstrong.grading.channel.run_calls`); one that hangs in Python code loses nothing,
+    unless its code took ``SIGALRM`` for itself.
 
     Examples
     --------
@@ -375,10 +378,12 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
     b'a\\nb\\n'
     """
     import signal
+    import time
 
     held: list[str] = []
-    write, join, setitimer, block = os.write, "".join, signal.setitimer, signal.pthread_sigmask
-    timer, alarm = signal.ITIMER_REAL, {signal.SIGALRM}
+    since = [0.0]  # when the first line held came
+    write, join, monotonic = os.write, "".join, time.monotonic
+    setitimer, block, timer, alarm = signal.setitimer, signal.pthread_sigmask, signal.ITIMER_REAL, {signal.SIGALRM}
 
     def write_held() -> None:
         data = join(held).encode()
@@ -392,13 +397,6 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
         except BaseException:  # noqa: S110  (never into the student's code: the grader sees the pipe)
             pass
 
-    def send(line: str) -> None:
-        held.append(line)
-        if hold_s <= 0:
-            write_held()
-        elif len(held) == 1:
-            setitimer(timer, hold_s)
-
     def flush() -> None:
         block(signal.SIG_BLOCK, alarm)
         try:
@@ -406,6 +404,16 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
         finally:
             setitimer(timer, 0)
             block(signal.SIG_UNBLOCK, alarm)
+
+    def send(line: str) -> None:
+        held.append(line)
+        if hold_s <= 0:
+            write_held()
+        elif len(held) == 1:
+            since[0] = monotonic()
+            setitimer(timer, hold_s)
+        elif monotonic() - since[0] >= hold_s:
+            flush()
 
     signal.signal(signal.SIGALRM, on_alarm)
     return send, flush
@@ -471,6 +479,8 @@ def main() -> None:
         except BaseException as exc:  # sys.exit, KeyboardInterrupt and all: a failed test
             message = {"event": "error", "id": call["id"], "type": type(exc).__name__, "message": _message(exc)}
         send(message)
+        if call.get("last"):  # no call is queued behind it: nothing may wait
+            flush()
     os._exit(0)
 
 
