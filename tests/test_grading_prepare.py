@@ -253,6 +253,28 @@ def test_a_result_s_numbers_are_checked_as_one_by_one(data):
 
 
 @settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=6) | st.binary(max_size=6).map(lambda b: b"{" + b))
+def test_a_line_s_encoding_is_json_s_detection(line):
+    from armstrong.grading.channel import _encoding
+
+    assert _encoding(line) == json.detect_encoding(line)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(-3, 2**41) | st.booleans() | st.floats(0, 20) | st.text(max_size=2), max_size=34))
+def test_a_shape_is_refused_exactly_where_checking_each_size_refuses_it(shape):
+    from armstrong.grading.channel import ProtocolViolation, _value
+
+    sizes = len(shape) <= 32 and all(type(n) is int and 0 <= n < 2**40 for n in shape)
+    try:
+        _value({"kind": "too_big", "type": "numpy.ndarray", "shape": shape})
+        kept = True
+    except ProtocolViolation:
+        kept = False
+    assert kept == sizes
+
+
+@settings(max_examples=300, deadline=None)
 @given(
     st.sampled_from(["transform", "rotation", "point", "points", "dict", "affine", "array"]),
     hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=2, max_side=4), elements=st.floats(-1e3, 1e3)),

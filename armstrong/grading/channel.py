@@ -32,6 +32,7 @@ armstrong.grading.channel.ProtocolViolation: unknown event 'start'
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -73,6 +74,7 @@ BROKE_PROTOCOL = "the submission broke the grading protocol"
 _NONFINITE = {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}
 _SURROGATE = re.compile("[\ud800-\udfff]")
 _KINDS = frozenset(("none", "array", "dict", "not_numbers", "too_big"))
+_INT, _FLOAT = frozenset((int,)), frozenset((float,))
 
 
 class ProtocolViolation(Exception):  # noqa: N818  (the name says what happened)
@@ -122,12 +124,18 @@ def _value(raw: Any) -> dict[str, Any]:
         value["error"] = _text(raw, "error")
     if kind in ("array", "too_big"):
         shape = raw.get("shape")
-        if type(shape) is not list or len(shape) > 32 or any(type(n) is not int or not 0 <= n < 2**40 for n in shape):
+        if (
+            type(shape) is not list
+            or len(shape) > 32
+            or not set(map(type, shape)) <= _INT  # a bool is no size
+            or shape
+            and (min(shape) < 0 or max(shape) >= 2**40)
+        ):
             raise ProtocolViolation("'shape' is not a short list of sizes")
         value["shape"] = list(shape)
     if kind == "array":
         shape = value["shape"]
-        if len(shape) > MAX_NDIM or any(n > MAX_DIM for n in shape) or math.prod(shape) > MAX_SIZE:
+        if len(shape) > MAX_NDIM or max(shape, default=0) > MAX_DIM or math.prod(shape) > MAX_SIZE:
             raise ProtocolViolation(f"an array result larger than {MAX_DIM}x{MAX_DIM}")
         data = raw.get("data")
         if type(data) is not list or len(data) != math.prod(value["shape"]):
@@ -150,7 +158,7 @@ def _value(raw: Any) -> dict[str, Any]:
 
 def _numbers(data: list[Any]) -> list[float]:
     """Each of ``data`` checked by :func:`_number`; all floats with a finite sum are all finite: kept as they are."""
-    if all(type(x) is float for x in data) and math.isfinite(sum(data)):
+    if set(map(type, data)) <= _FLOAT and math.isfinite(sum(data)):
         return data
     return [_number(x) for x in data]
 
@@ -196,6 +204,13 @@ def _refuse_constant(name: str) -> float:
 _DECODER = json.JSONDecoder(parse_constant=_refuse_constant)
 
 
+def _encoding(line: bytes) -> str:
+    """``json.detect_encoding(line)``, at once for what a worker sends: ``{`` then a byte that is not 0."""
+    if line[:1] == b"{" and line[1:2] not in (b"\x00", b""):
+        return "utf-8"
+    return json.detect_encoding(line)
+
+
 def parse_message(line: bytes, expect: str) -> dict[str, Any]:
     """Parse and check one line from the worker, given what the grader waits for.
 
@@ -222,7 +237,7 @@ def parse_message(line: bytes, expect: str) -> dict[str, Any]:
     if line.count(b"[") + line.count(b"{") > MAX_DEPTH and nesting(line) > MAX_DEPTH:
         raise ProtocolViolation(f"a line nested deeper than {MAX_DEPTH}")
     try:  # json.loads(line, parse_constant=...), without making a decoder for each line
-        message = _DECODER.decode(line.decode(json.detect_encoding(line), "surrogatepass"))
+        message = _DECODER.decode(line.decode(_encoding(line), "surrogatepass"))
     except ProtocolViolation:
         raise
     except (ValueError, RecursionError) as exc:
@@ -285,7 +300,13 @@ def encode_call(call_id: str, function: str, args: list[Any] | str, last: bool =
     """
     text = args if type(args) is str else json.dumps(args)
     end = ', "last": true}' if last else "}"
-    return f'{{"id": {json.dumps(call_id)}, "function": {json.dumps(function)}, "args": {text}{end}\n'.encode()
+    return f'{{"id": {_json_text(call_id)}, "function": {_json_text(function)}, "args": {text}{end}\n'.encode()
+
+
+@functools.lru_cache(maxsize=4096)
+def _json_text(text: str) -> str:
+    """``json.dumps(text)``, once per id and name (every student's cases have the same ids)."""
+    return json.dumps(text)
 
 
 #: ``refused`` notes kept per call (the rest are counted against :data:`MAX_MESSAGES` only).
