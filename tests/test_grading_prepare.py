@@ -77,6 +77,7 @@ def test_the_cheaper_preparation_gives_the_long_way_s_bits(monkeypatch):
     for module in (calibration_simplified, click_and_go):
         monkeypatch.setattr(module, "T", make_transform)
     monkeypatch.setattr(calibration_simplified, "inverse", invert)
+    monkeypatch.setattr(calibration_simplified, "_estimates", calibration_simplified._variant_estimates)
     monkeypatch.setattr(solve_three_pose_eye_in_hand, "inverse", invert)
     monkeypatch.setattr(publish, "received", lambda value: decode_input(encode_input(value, packed=True)))
     assert _prepared(students) == quick
@@ -215,6 +216,21 @@ def _same(a, b):
 def test_the_reference_receives_what_a_worker_receives(value):
     """The reference's arguments: the worker's decoding of the packed text, the same types, bits and flags."""
     assert _same(decode_input(json.loads(packed_json(value))), publish.received(value))
+
+
+def test_a_wrong_calibration_is_judged_with_each_variant_of_its_estimates_made_once(monkeypatch):
+    """The accepted means, one sample and the entry-by-entry mean ask for the same estimates: made once a case."""
+    made = []
+    real = calibration_simplified._variant_estimates
+    monkeypatch.setattr(calibration_simplified, "_variant_estimates", lambda *a, **k: made.append(k) or real(*a, **k))
+    tests = [t for t in random_tests("s0042") if t.exercise == "calibration_simplified"]
+    expected = expected_values(tests)
+    for case in tests[0].cases:
+        made.clear()
+        full = expected[case.id].alternatives()
+        assert len(full.mistakes) >= 4 and full.accepted
+        variants = [tuple(sorted(k.items())) for k in made]
+        assert len(variants) == len(set(variants)) <= 4, variants
 
 
 def test_a_wrong_answer_computes_the_mistakes_only_up_to_the_one_it_made(monkeypatch):

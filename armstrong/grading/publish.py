@@ -23,7 +23,7 @@ import numpy as np
 from armstrong.errors import ArmstrongError
 from armstrong.exercises import PUBLIC_CHECKS_FORMAT, SOLUTIONS_UTILS, import_utils
 from armstrong.grading.diagnose import Expected
-from armstrong.grading.harness import decode_input, encode_input
+from armstrong.grading.harness import encode_input
 from armstrong.grading.records import Record, load_records
 
 #: Share of an exercise's points for its public, edge-case and random tests.
@@ -84,8 +84,10 @@ def received(value: Any) -> Any:
         return float(value)
     if isinstance(value, tuple):
         return [received(v) for v in value]
-    if isinstance(value, dict) and "scripted_rig" in value:
-        return decode_input(encode_input(value))
+    if isinstance(value, dict) and "scripted_rig" in value:  # its world is built from the numbers of its spec
+        from armstrong.scripted_rig import rig_part
+
+        return rig_part(value["scripted_rig"])
     return np.array(value, dtype=float, order="C")
 
 

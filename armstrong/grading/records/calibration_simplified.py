@@ -10,6 +10,8 @@ given mount (:func:`~armstrong.grading.records.build.on_mount`), the public and 
 once per mount a rig may carry, and a student is checked on their own rig's.
 """
 
+import threading
+
 import numpy as np
 
 from armstrong.grading.records import Example, Mistake, Record
@@ -49,7 +51,28 @@ def _rig(rng: np.random.Generator, count: int, T_ee_tag: np.ndarray | None = Non
     return tuple(poses), tuple(pose_Rs), tuple(pose_ts)
 
 
-def _estimates(poses, pose_Rs, pose_ts, *, invert_detection=True, invert_mount=False, mm=1e3):
+#: The last case's estimates, per thread (grading threads judge cases at once), by variant.
+_LAST = threading.local()
+
+
+def _estimates(poses, pose_Rs, pose_ts, **variant):
+    """Each sample's T_base_camera, made as :func:`_variant_estimates` makes them, once per case and variant.
+
+    A wrong answer's judging asks for the same ones up to four times (the accepted means, one
+    sample, the entry-by-entry mean): they are kept for the case being judged (its arguments,
+    the same objects, and its rig's mount) and shared, never written to.
+    """
+    case = (poses, pose_Rs, pose_ts, case_mount().tobytes())
+    kept = getattr(_LAST, "kept", None)
+    if kept is None or kept[0][3] != case[3] or any(a is not b for a, b in zip(kept[0][:3], case[:3], strict=True)):
+        kept = _LAST.kept = (case, {})
+    key = tuple(sorted(variant.items()))
+    if key not in kept[1]:
+        kept[1][key] = _variant_estimates(poses, pose_Rs, pose_ts, **variant)
+    return list(kept[1][key])
+
+
+def _variant_estimates(poses, pose_Rs, pose_ts, *, invert_detection=True, invert_mount=False, mm=1e3):
     T_ee_tag, out = (inverse(case_mount()) if invert_mount else case_mount()), []
     for p, R, t in zip(poses, pose_Rs, pose_ts, strict=True):
         T_camera_tag = T(R, np.ravel(t) * mm)
