@@ -376,6 +376,9 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
     >>> send, flush = answer_pipe(write)
     >>> send("a\\n"); send("b\\n"); flush(); os.read(read, 10)
     b'a\\nb\\n'
+    >>> at_once, _ = answer_pipe(write, hold_s=0)
+    >>> at_once("c\\n"); os.read(read, 10)
+    b'c\\n'
     """
     import signal
     import time
@@ -383,13 +386,16 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
     held: list[str] = []
     since = [0.0]  # when the first line held came
     write, join, monotonic = os.write, "".join, time.monotonic
-    setitimer, block, timer, alarm = signal.setitimer, signal.pthread_sigmask, signal.ITIMER_REAL, {signal.SIGALRM}
 
     def write_held() -> None:
         data = join(held).encode()
         held.clear()
         while data:
             data = data[write(fd, data) :]
+
+    if hold_s <= 0 or not hasattr(signal, "setitimer"):  # (Windows has no interval timer)
+        return lambda line: held.append(line) or write_held(), lambda: None
+    setitimer, block, timer, alarm = signal.setitimer, signal.pthread_sigmask, signal.ITIMER_REAL, {signal.SIGALRM}
 
     def on_alarm(signum: int, frame: Any) -> None:
         try:
@@ -407,9 +413,7 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
 
     def send(line: str) -> None:
         held.append(line)
-        if hold_s <= 0:
-            write_held()
-        elif len(held) == 1:
+        if len(held) == 1:
             since[0] = monotonic()
             setitimer(timer, hold_s)
         elif monotonic() - since[0] >= hold_s:
