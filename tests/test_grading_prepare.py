@@ -196,6 +196,27 @@ def test_a_submission_that_takes_the_alarm_signal_still_gets_its_answers(isolati
     assert [report.outcomes[f"c{i}"].value["data"] for i in range(5)] == [[0.0], [2.0], [4.0], [6.0], [8.0]]
 
 
+def test_a_submission_s_calls_fit_its_worker_s_pipe_at_once(monkeypatch):
+    """The calls' pipe is widened to hold all of a submission's calls (280 kB, against Linux's 64 kB default)."""
+    import fcntl
+
+    from armstrong.exercises import reference_for_rig
+    from armstrong.grading import channel
+    from armstrong.grading.grade import student_tests
+    from armstrong.grading.sandbox import Runtime
+
+    sizes = []
+    widen = channel._widen
+    monkeypatch.setattr(channel, "_widen", lambda fd: widen(fd) or sizes.append(fcntl.fcntl(fd, fcntl.F_GETPIPE_SZ)))
+    tests, _ = student_tests("s0042")
+    calls = [{"id": c.id, "function": c.exercise, "args": c.wire} for t in tests for c in t.cases]
+    text = sum(len(channel.encode_call(c["id"], c["function"], c["args"])) for c in calls)
+    with Runtime() as runtime:
+        report = channel.run_calls(reference_for_rig("s0042"), calls, runtime=runtime, isolation="none")
+    assert all(o.status == "ok" for o in report.outcomes.values())
+    assert text > 1 << 16 and sizes and min(sizes) >= text
+
+
 def _same(a, b):
     if isinstance(a, np.ndarray):
         flags = ("C_CONTIGUOUS", "WRITEABLE", "OWNDATA")

@@ -321,6 +321,21 @@ class _Ended(Exception):
     pass
 
 
+#: How big a worker's stdin pipe is made where the system lets it (Linux's ``F_SETPIPE_SZ``,
+#: ``fcntl(2)``; at most ``/proc/sys/fs/pipe-max-size``, 1 MiB by default): a submission's calls
+#: (about 280 kB) then go in one write, not 64 kB at a time with a wake-up of each side between.
+CALLS_PIPE_BYTES = 1 << 20
+
+
+def _widen(fd: int) -> None:
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, CALLS_PIPE_BYTES)
+    except (ImportError, AttributeError, OSError):  # another system, or a lower cap: 64 kB at a time
+        pass
+
+
 class _Conversation:
     """Reads one worker's result pipe (strictly) and its output (capped) until a deadline."""
 
@@ -340,6 +355,7 @@ class _Conversation:
         # reading would otherwise hold the grader with no clock running. The job line went first.
         self.stdin = worker.process.stdin.fileno()
         os.set_blocking(self.stdin, False)
+        _widen(self.stdin)
         self.outbox = bytearray()
         self.writing = False
 
