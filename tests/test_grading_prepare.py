@@ -217,6 +217,26 @@ def test_a_submission_s_calls_fit_its_worker_s_pipe_at_once(monkeypatch):
     assert text > 1 << 16 and sizes and min(sizes) >= text
 
 
+@pytest.mark.parametrize("isolation", ["none", "bwrap"])
+def test_a_submission_s_own_alarm_is_left_alone(isolation):
+    """A watchdog the student's module arms for itself is never re-armed or cancelled by the worker's timer."""
+    from armstrong.grading.channel import run_calls
+    from armstrong.grading.sandbox import Limits, Runtime
+
+    source = (
+        "import signal, time\n"
+        "def _watchdog(signum, frame):\n    raise TimeoutError('the watchdog fired')\n"
+        "signal.signal(signal.SIGALRM, _watchdog)\nsignal.setitimer(signal.ITIMER_REAL, 20.0)\n"
+        "def f(x):\n    start = time.monotonic()\n    while time.monotonic() - start < 0.01:\n        pass\n"
+        "    return signal.getitimer(signal.ITIMER_REAL)[0]\n"
+    )
+    calls = [{"id": f"c{i}", "function": "f", "args": [encode_input(float(i))]} for i in range(6)]
+    with Runtime() as runtime:
+        report = run_calls(source, calls, runtime=runtime, limits=Limits(timeout_s=2.0), isolation=isolation)
+    left = [report.outcomes[f"c{i}"].value["data"][0] for i in range(6)]  # its timer's time left, call by call
+    assert all(15.0 < s <= 20.0 for s in left) and left == sorted(left, reverse=True), report.outcomes
+
+
 def _same(a, b):
     if isinstance(a, np.ndarray):
         flags = ("C_CONTIGUOUS", "WRITEABLE", "OWNDATA")

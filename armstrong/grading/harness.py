@@ -363,7 +363,8 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
     A line is written with the others held once the first of them is ``hold_s`` old, checked
     at each line; and the first line held arms a one-shot ``ITIMER_REAL`` (``setitimer(2)``)
     whose ``SIGALRM`` handler writes what is held while a long call runs (a student's loop, a
-    sleep). ``flush`` writes at once, the signal blocked meanwhile so the two writes never
+    sleep), unless the student's code has taken ``SIGALRM`` for itself (its own timer is then
+    left alone). ``flush`` writes at once, the signal blocked meanwhile so the two writes never
     interleave; the worker flushes after the last call it was sent, before it waits for more.
     ``hold_s`` 0: each line is written as it comes. A worker that dies in a call loses what it
     held (the grader then runs those calls again with ``hold_s`` 0:
@@ -395,27 +396,36 @@ def answer_pipe(fd: int, hold_s: float = HOLD_S) -> tuple[Any, Any]:
 
     if hold_s <= 0 or not hasattr(signal, "setitimer"):  # (Windows has no interval timer)
         return lambda line: held.append(line) or write_held(), lambda: None
-    setitimer, block, timer, alarm = signal.setitimer, signal.pthread_sigmask, signal.ITIMER_REAL, {signal.SIGALRM}
+    setitimer, block, handler = signal.setitimer, signal.pthread_sigmask, signal.getsignal
+    timer, alarm, armed = signal.ITIMER_REAL, {signal.SIGALRM}, [False]
 
     def on_alarm(signum: int, frame: Any) -> None:
+        armed[0] = False
         try:
             write_held()
         except BaseException:  # noqa: S110  (never into the student's code: the grader sees the pipe)
             pass
+
+    def ours() -> bool:  # the student's code may take SIGALRM (and the timer) for itself: then it is theirs
+        return handler(signal.SIGALRM) is on_alarm
 
     def flush() -> None:
         block(signal.SIG_BLOCK, alarm)
         try:
             write_held()
         finally:
-            setitimer(timer, 0)
+            if armed[0] and ours():
+                setitimer(timer, 0)
+            armed[0] = False
             block(signal.SIG_UNBLOCK, alarm)
 
     def send(line: str) -> None:
         held.append(line)
         if len(held) == 1:
             since[0] = monotonic()
-            setitimer(timer, hold_s)
+            if ours():
+                armed[0] = True
+                setitimer(timer, hold_s)
         elif monotonic() - since[0] >= hold_s:
             flush()
 
