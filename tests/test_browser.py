@@ -117,6 +117,21 @@ def _arm_position(status_text: str) -> np.ndarray:
     return np.array([float(g) for g in match.groups()])
 
 
+def _settled_box(page, locator, timeout_s: float = 20.0) -> dict:
+    """The element's box once it stops moving (the same on two reads 0.2 s apart): on a loaded machine
+    JupyterLab may still be laying the notebook out, and a click aimed at an earlier box lands elsewhere
+    (a full-suite run once clicked 211 image rows above the target)."""
+    deadline = time.monotonic() + timeout_s
+    box = locator.bounding_box()
+    while time.monotonic() < deadline:
+        page.wait_for_timeout(200)
+        again = locator.bounding_box()
+        if again == box:
+            return box
+        box = again
+    return box
+
+
 def test_click_on_an_object_in_jupyterlab_and_the_arm_goes_there(jupyterlab, tmp_path):
     from playwright.sync_api import sync_playwright
 
@@ -149,7 +164,7 @@ def test_click_on_an_object_in_jupyterlab_and_the_arm_goes_there(jupyterlab, tmp
         before = status.inner_text()
         image = page.locator("img.armstrong-click-image")
         image.scroll_into_view_if_needed()
-        box = image.bounding_box()
+        box = _settled_box(page, image)
         natural = page.evaluate(
             "() => { const i = document.querySelector('img.armstrong-click-image');"
             " return [i.naturalWidth, i.naturalHeight]; }"

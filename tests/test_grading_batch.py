@@ -51,8 +51,10 @@ def _big_number_forger() -> str:
         REFERENCE
         + EVERYWHERE
         + f"_IDS = {ids!r}\n"
+        + "import time\n"
         + "def get_robot_base_to_ee(pose):\n"
         + "    call_id = _IDS.pop(0)\n"
+        + "    time.sleep(0.05)  # the answers before it (held by the worker 2 ms at most) reach the grader first\n"
         + '    _everywhere((\'{"event": "result", "id": "%s", "value": {"type": "t", "kind": "array", \'\n'
         + "        '\"shape\": [1], \"data\": [%s]}}\\n' % (call_id, '9' * 400)).encode())\n"
         + "    return np.eye(4)\n"
