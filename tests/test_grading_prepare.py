@@ -160,6 +160,41 @@ STOPS = {  # a call that never ends (Python code: the timer still writes), one t
 }
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.text(st.characters(blacklist_categories=("Cs",)), max_size=300), st.sampled_from("-fs")),
+        max_size=40,
+    )
+)
+def test_held_answers_arrive_once_each_and_in_order(steps):
+    """Whatever the timer interrupts (a line being held, a flush, a pause), each line arrives once, in order."""
+    previous = signal.getsignal(signal.SIGALRM)
+    read, write = os.pipe()
+    try:
+        send, flush = answer_pipe(write, hold_s=0.0002)
+        for text, then in steps:
+            send(text + "\n")
+            if then == "f":
+                flush()
+            elif then == "s":
+                time.sleep(0.0005)  # long enough for the timer to fire
+        flush()
+        os.set_blocking(read, False)
+        received = b""
+        while True:
+            try:
+                received += os.read(read, 1 << 16)
+            except BlockingIOError:
+                break
+        assert received == "".join(text + "\n" for text, _ in steps).encode()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        os.close(read)
+        os.close(write)
+
+
 @pytest.mark.parametrize("isolation", ["none", "bwrap"])
 @pytest.mark.parametrize("stop", STOPS)
 def test_the_answers_before_a_call_that_stops_its_worker_still_count(isolation, stop):
