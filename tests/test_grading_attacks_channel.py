@@ -9,8 +9,8 @@ import math
 
 import pytest
 
-from armstrong.grading.channel import MAX_LINE, LineReader, ProtocolViolation, encode_call, parse_message
 from armstrong.grading.harness import encode_output
+from armstrong.grading.protocol import MAX_LINE, LineReader, ProtocolViolation, encode_call, parse_message
 
 
 def _result(value: str, call_id: str = "c1") -> bytes:

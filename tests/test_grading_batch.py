@@ -22,9 +22,9 @@ import pytest
 
 from armstrong.exercises import reference_for_rig
 from armstrong.grading import channel
-from armstrong.grading.channel import MAX_LINE, ProtocolViolation, nesting, parse_message
 from armstrong.grading.grade import discover, grade_submissions
 from armstrong.grading.hidden import all_tests
+from armstrong.grading.protocol import MAX_LINE, ProtocolViolation, nesting, parse_message
 
 pytestmark = pytest.mark.skipif(shutil.which("bwrap") is None, reason="bubblewrap is not installed")
 

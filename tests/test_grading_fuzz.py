@@ -21,8 +21,8 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from armstrong.exercises import reference_for_rig
-from armstrong.grading.channel import LineReader, ProtocolViolation, nesting, parse_message
 from armstrong.grading.grade import discover, grade_submissions
+from armstrong.grading.protocol import LineReader, ProtocolViolation, nesting, parse_message
 from armstrong.grading.source import decode_source
 from armstrong.grading.students import same_student, storage_names, student_id
 

@@ -238,6 +238,7 @@ def test_a_submission_s_calls_fit_its_worker_s_pipe_at_once(monkeypatch):
     from armstrong.exercises import reference_for_rig
     from armstrong.grading import channel
     from armstrong.grading.grade import student_tests
+    from armstrong.grading.protocol import encode_call
     from armstrong.grading.sandbox import Runtime
 
     sizes = []
@@ -245,7 +246,7 @@ def test_a_submission_s_calls_fit_its_worker_s_pipe_at_once(monkeypatch):
     monkeypatch.setattr(channel, "_widen", lambda fd: widen(fd) or sizes.append(fcntl.fcntl(fd, fcntl.F_GETPIPE_SZ)))
     tests, _ = student_tests("s0042")
     calls = [{"id": c.id, "function": c.exercise, "args": c.wire} for t in tests for c in t.cases]
-    text = sum(len(channel.encode_call(c["id"], c["function"], c["args"])) for c in calls)
+    text = sum(len(encode_call(c["id"], c["function"], c["args"])) for c in calls)
     with Runtime() as runtime:
         report = channel.run_calls(reference_for_rig("s0042"), calls, runtime=runtime, isolation="none")
     assert all(o.status == "ok" for o in report.outcomes.values())
@@ -333,7 +334,7 @@ def test_a_wrong_answer_computes_the_mistakes_only_up_to_the_one_it_made(monkeyp
 )
 def test_a_result_s_numbers_are_checked_as_one_by_one(data):
     """The channel's shortcut for plain finite floats accepts and refuses what checking each number does."""
-    from armstrong.grading.channel import ProtocolViolation, _number, _numbers
+    from armstrong.grading.protocol import ProtocolViolation, _number, _numbers
 
     def outcome(check):
         try:
@@ -347,7 +348,7 @@ def test_a_result_s_numbers_are_checked_as_one_by_one(data):
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=6) | st.binary(max_size=6).map(lambda b: b"{" + b))
 def test_a_line_s_encoding_is_json_s_detection(line):
-    from armstrong.grading.channel import _encoding
+    from armstrong.grading.protocol import _encoding
 
     assert _encoding(line) == json.detect_encoding(line)
 
@@ -355,7 +356,7 @@ def test_a_line_s_encoding_is_json_s_detection(line):
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.integers(-3, 2**41) | st.booleans() | st.floats(0, 20) | st.text(max_size=2), max_size=34))
 def test_a_shape_is_refused_exactly_where_checking_each_size_refuses_it(shape):
-    from armstrong.grading.channel import ProtocolViolation, _value
+    from armstrong.grading.protocol import ProtocolViolation, _value
 
     sizes = len(shape) <= 32 and all(type(n) is int and 0 <= n < 2**40 for n in shape)
     try:

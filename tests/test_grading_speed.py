@@ -141,9 +141,9 @@ def _listed(data):
 
 def test_every_case_s_line_carries_its_arguments_packed():
     """What a worker reads for a case is its arguments, the numbers the public data's list form holds."""
-    from armstrong.grading.channel import encode_call
     from armstrong.grading.harness import encode_input
     from armstrong.grading.hidden import all_tests
+    from armstrong.grading.protocol import encode_call
 
     for test in all_tests("s4444444"):
         for case in test.cases:

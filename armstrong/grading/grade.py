@@ -39,10 +39,10 @@ from typing import Any
 from armstrong.errors import ArmstrongError
 from armstrong.grading import slots
 from armstrong.grading.cases import Test
-from armstrong.grading.channel import safe_text
 from armstrong.grading.check import plural
 from armstrong.grading.gradebook import previous, save_result, write_grades_csv
 from armstrong.grading.hidden import all_tests, expected_values, fixed_tests, in_order, random_tests
+from armstrong.grading.protocol import safe_text
 from armstrong.grading.runner import SubmissionResult, grade_source, grader_failure, source_sha256
 from armstrong.grading.sandbox import (
     DEFAULT_LIMITS,

@@ -3,7 +3,7 @@
 Started by :mod:`armstrong.grading.sandbox` as ``python -I -S -u -B harness.py`` (inside
 bubblewrap, or as an unprivileged uid, or plainly). It imports nothing of the grader: only
 the standard library, NumPy and the kit modules in its runtime folder. It speaks the
-protocol of :mod:`armstrong.grading.channel`: the job is the first line on stdin, then one
+protocol of :mod:`armstrong.grading.protocol`: the job is the first line on stdin, then one
 call per line, each answered on the result pipe (``result_fd``) by one JSON line. Before
 the student's code runs it
 
@@ -32,7 +32,7 @@ import sys
 from typing import Any
 
 #: A returned array with more numbers, dimensions or a longer side is reported, not sent
-#: (the channel's limits: :mod:`armstrong.grading.channel`).
+#: (the protocol's limits: :mod:`armstrong.grading.protocol`).
 MAX_SIZE, MAX_NDIM, MAX_DIM = 256, 3, 16
 #: Named numbers a function may return as a dict.
 MAX_ITEMS = 16

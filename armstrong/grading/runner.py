@@ -18,8 +18,9 @@ from typing import Any
 from armstrong.exercises import EXERCISES
 from armstrong.grading.allowlist import check_source
 from armstrong.grading.cases import Case, Test, show_inputs
-from armstrong.grading.channel import run_calls, safe_text
+from armstrong.grading.channel import run_calls
 from armstrong.grading.diagnose import Expected, Verdict, judge_outcome
+from armstrong.grading.protocol import safe_text
 from armstrong.grading.sandbox import DEFAULT_LIMITS, CallOutcome, Limits, Runtime, SandboxReport
 from armstrong.grading.source import parse
 

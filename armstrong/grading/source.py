@@ -22,7 +22,7 @@ import threading
 import tokenize
 from pathlib import Path
 
-from armstrong.grading.channel import safe_text
+from armstrong.grading.protocol import safe_text
 
 #: Largest utils.py read (the stub is about 10 kB).
 MAX_SOURCE_BYTES = 256 * 1024
