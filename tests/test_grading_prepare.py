@@ -241,6 +241,14 @@ def test_a_submission_s_calls_fit_its_worker_s_pipe_at_once(monkeypatch):
     from armstrong.grading.protocol import encode_call
     from armstrong.grading.sandbox import Runtime
 
+    read, write = os.pipe()
+    try:
+        fcntl.fcntl(write, fcntl.F_SETPIPE_SZ, channel.CALLS_PIPE_BYTES)
+    except OSError as exc:  # the grader then writes 64 kB at a time, as before
+        pytest.skip(f"this system does not let a pipe grow to 1 MiB (/proc/sys/fs/pipe-max-size): {exc}")
+    finally:
+        os.close(read)
+        os.close(write)
     sizes = []
     widen = channel._widen
     monkeypatch.setattr(channel, "_widen", lambda fd: widen(fd) or sizes.append(fcntl.fcntl(fd, fcntl.F_GETPIPE_SZ)))
