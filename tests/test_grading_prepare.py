@@ -114,12 +114,12 @@ def test_a_depth_image_travels_as_whole_numbers_in_a_quarter_of_the_text():
     """click_and_go's 80 x 60 depth images were 51 kB of base64 float64 a call, 60 % of what a worker read."""
     example = click_and_go.RECORD.public[0]
     image = example.args[2]
-    wire = publish_case(example.args)
+    wire = _wire_of(example.args)
     assert image.size == 4800 and '"d": "<i2"' in wire
     assert len(wire) < 0.3 * image.size * 8 * 4 / 3
 
 
-def publish_case(args):
+def _wire_of(args):
     from armstrong.grading.cases import Case
 
     return Case("c", "click_and_go", args).wire

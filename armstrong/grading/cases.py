@@ -75,9 +75,7 @@ def packed_json(value: Any) -> str:
         return '{"t": "list", "v": [' + ", ".join(packed_json(v) for v in value) + "]}"
     if isinstance(value, dict):  # a scripted rig: its description as JSON writes it
         return json.dumps(encode_input(value, packed=True))
-    packed = pack_array(value)
-    narrow = f', "d": "{packed["d"]}"' if "d" in packed else ""
-    return '{"t": "f64", "v": "' + packed["v"] + '", "s": [' + ", ".join(map(str, packed["s"])) + "]" + narrow + "}"
+    return json.dumps(pack_array(value))
 
 
 def _number(value: Any) -> str:
